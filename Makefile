@@ -1,0 +1,30 @@
+# Two entry points: `make test` and `make demo`. Both create .venv/ at the repository root if it
+# is missing and install the project into it.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: test demo bench install clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+demo: $(STAMP)
+	$(BIN)/python -m experiments.demo --out results
+
+bench: $(STAMP)
+	$(BIN)/python -m experiments.bench_physics
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

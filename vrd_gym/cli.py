@@ -1,0 +1,226 @@
+"""The ``vrd-gym`` command line: ``vrd-gym simulate`` runs one drop and summarises it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams, resolve_gravity
+from .simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, SimulationError, simulate_drop
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad value in one line and exits with status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _float(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number; got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{name} must be finite; got {text!r}")
+        return value
+
+    return parse
+
+
+def _gravity(text: str) -> float:
+    try:
+        return resolve_gravity(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+#: option -> LanderParams field
+_OPTION_FIELDS = {
+    "drop_height": "drop_height_m",
+    "touchdown_velocity": "touchdown_velocity_m_s",
+    "mass": "lander_mass_kg",
+    "leg_mass": "leg_mass_kg",
+    "leg_mass_position": "leg_mass_position",
+    "gravity": "gravity_m_s2",
+    "hinge_damping": "hinge_damping_Nms_per_rad",
+    "ground_stiffness": "ground_stiffness_N_per_m",
+    "ground_damping": "ground_damping_Ns_per_m",
+    "ground_friction": "ground_friction",
+}
+
+
+def _add_simulate(sub) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="run one drop and print its metrics",
+        description="Simulate one landing of the one-third lander model (Table 2 by default).",
+    )
+    p.add_argument("--spring", choices=SPRING_MODELS, default="vrd", help="spring model (Sec 3.3)")
+    p.add_argument("--undamped", action="store_true", help="no hinge damping (c = 0)")
+    p.add_argument("--drop-height", type=_float("--drop-height"), metavar="M",
+                   help="foot height above the ground at release [m] (default 0.5)")
+    p.add_argument("--touchdown-velocity", type=_float("--touchdown-velocity"), metavar="M/S",
+                   help="touchdown speed [m/s]; overrides --drop-height")
+    p.add_argument("--mass", type=_float("--mass"), metavar="KG",
+                   help="whole chassis mass m [kg] (one leg carries m/3; default 0.9)")
+    p.add_argument("--leg-mass", type=_float("--leg-mass"), metavar="KG", help="leg mass [kg]")
+    p.add_argument("--leg-mass-position", type=_float("--leg-mass-position"), metavar="FRAC",
+                   help="hinge-to-CoM distance of the leg as a fraction of its length (0, 1]")
+    p.add_argument("--gravity", type=_gravity, metavar="G",
+                   help=f"gravity [m/s^2] or one of {', '.join(GRAVITY_PRESETS)}")
+    p.add_argument("--hinge-damping", type=_float("--hinge-damping"), metavar="NMS",
+                   help="hinge damping c [N m s/rad] (default 0.01)")
+    p.add_argument("--ground-stiffness", type=_float("--ground-stiffness"), metavar="N/M")
+    p.add_argument("--ground-damping", type=_float("--ground-damping"), metavar="NS/M")
+    p.add_argument("--ground-friction", type=_float("--ground-friction"), metavar="MU")
+    p.add_argument("--ratchet", action="store_true",
+                   help="ratchet engaged from touchdown on (the leg compresses but never returns)")
+    p.add_argument("--sim-dt", type=_float("--sim-dt"), default=DEFAULT_SIM_DT, metavar="S",
+                   help=f"integrator step [s] (default {DEFAULT_SIM_DT:g})")
+    p.add_argument("--duration", type=_float("--duration"), default=DEFAULT_DURATION_S,
+                   metavar="S", help=f"time simulated after touchdown [s] (default {DEFAULT_DURATION_S:g})")
+    p.add_argument("--plot", metavar="FILE.png", help="write y_G and y_G'' against time")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _params_from_args(args: argparse.Namespace) -> LanderParams:
+    changes = {"spring_model": args.spring, "damped": not args.undamped}
+    for option, name in _OPTION_FIELDS.items():
+        value = getattr(args, option)
+        if value is not None:
+            changes[name] = value
+    try:
+        return LanderParams(**changes)
+    except ValueError as exc:
+        raise _OptionError(_option_message(str(exc))) from None
+
+
+class _OptionError(Exception):
+    pass
+
+
+def _option_message(message: str) -> str:
+    """Name the command-line option alongside the parameter a ValueError names."""
+    for option, name in _OPTION_FIELDS.items():
+        if message.startswith(name):
+            return f"--{option.replace('_', '-')}: {message}"
+    return message
+
+
+def _finite_or_none(obj):
+    """JSON has no NaN: undefined metrics (say, no inversion within the run) become null."""
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _summary(m, params: LanderParams, args) -> str:
+    rows = [
+        ("spring model", f"{params.spring_model} ({'damped' if params.damped else 'undamped'})"),
+        ("touchdown velocity", f"{m.touchdown_velocity:.4f} m/s at t = {m.touchdown_time:.4f} s"),
+        ("inversion point", f"{m.deceleration_time * 1e3:.2f} ms after touchdown"),
+        ("deceleration space Y_d", f"{m.Y_d * 1e3:.2f} mm (available {params.available_stroke_m * 1e3:.1f} mm)"),
+        ("effective drop D", f"{m.D:.4f} m"),
+        ("deceleration energy E_d", f"{m.E_d:.4f} J"),
+        ("peak deceleration y_G''", f"{m.peak_deceleration:.2f} m/s^2 (stroke {m.peak_deceleration_stroke:.2f})"),
+        ("peak specific force", f"{m.peak_specific_force:.2f} m/s^2 (accelerometer, y_G'' + g)"),
+        ("theoretical best (Eq 30)", f"{m.theoretical_best:.2f} m/s^2"),
+        ("best possible (full stroke)", f"{m.best_possible_deceleration:.2f} m/s^2"),
+        ("peak / best possible", f"{m.peak_over_best:.3f}"),
+        ("eta_E,eff", f"{m.eta_E_eff * 100:.2f} %"),
+        ("rebound height", f"{m.rebound_height * 1e3:.2f} mm"),
+        ("bottomed out", "yes" if m.bottomed_out else "no"),
+        ("crashed", "yes" if m.crashed else "no"),
+        ("energy balance error", f"{m.energy_balance_error:.3e} J of {m.energy_initial:.4f} J"),
+    ]
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _plot(result, path: str) -> None:
+    import matplotlib  # noqa: PLC0415 (optional dependency)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    m = result.metrics
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5.5))
+    ax1.plot(result.time, result.y, color="C0")
+    ax1.set_ylabel("chassis height $y_G$ [m]")
+    ax2.plot(result.time, result.acceleration, color="C0", lw=0.8, label=r"$\ddot y_G$")
+    ax2.axhline(m.theoretical_best, color="C3", ls="--", label=f"theoretical best {m.theoretical_best:.1f}")
+    ax2.axhline(m.best_possible_deceleration, color="C2", ls=":",
+                label=f"best possible (full stroke) {m.best_possible_deceleration:.1f}")
+    for ax in (ax1, ax2):
+        ax.axvline(m.inversion_time, color="C3", lw=0.8, alpha=0.6)
+        ax.grid(alpha=0.3)
+    ax2.set_ylabel(r"$\ddot y_G$ [m/s$^2$]")
+    ax2.set_xlabel("time from release [s]")
+    ax2.legend(fontsize=8)
+    p = result.params
+    fig.suptitle(f"{p.spring_model} ({'damped' if p.damped else 'undamped'}), H = "
+                 f"{p.effective_drop_height_m:.3f} m, g = {p.gravity_m_s2:g} m/s$^2$")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    params = _params_from_args(args)
+    try:
+        result = simulate_drop(
+            params,
+            sim_dt=args.sim_dt,
+            duration_s=args.duration,
+            ratchet=args.ratchet,
+            record_every=1 if args.plot else None,
+        )
+    except ValueError as exc:
+        msg = str(exc)
+        if msg.startswith("sim_dt"):
+            msg = "--sim-dt: " + msg
+        elif msg.startswith("duration_s"):
+            msg = "--duration: " + msg
+        raise _OptionError(msg) from None
+    m = result.metrics
+    if args.plot:
+        _plot(result, args.plot)
+    if args.json:
+        out = m.to_dict()
+        out["params"] = params.to_dict()
+        print(json.dumps(_finite_or_none(out), allow_nan=False))
+    else:
+        print(_summary(m, params, args))
+        if args.plot:
+            print(f"plot written to {args.plot}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _Parser(prog="vrd-gym", description="Soft landing with Variable Radius Drum legs.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_simulate(sub)
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "simulate":
+            return _simulate(args)
+    except _OptionError as exc:
+        print(f"vrd-gym {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"vrd-gym {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,227 @@
+"""Simulation layer: a batch of landers stepped by the compiled kernel, and whole drops.
+
+:class:`LanderBatch` is what the environments build on: N independent landers, each with its
+own :class:`~vrd_gym.params.LanderParams`, advanced together by one kernel call per control
+step. :func:`simulate_drop` runs one passive (or ratcheted) landing and returns its metrics and,
+optionally, its time history.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import LanderParams
+from .physics import kernel as K
+from .physics.metrics import DropMetrics, metrics_from_acc
+from .physics.model import TableSet, initial_acc, initial_state, pack
+
+__all__ = [
+    "DEFAULT_SIM_DT",
+    "DEFAULT_DURATION_S",
+    "DropResult",
+    "LanderBatch",
+    "SimulationError",
+    "simulate_batch",
+    "simulate_drop",
+]
+
+#: Default integrator step [s], from the convergence study (experiments/convergence.py):
+#: halving it moves the peak deceleration and Y_d of every spring model by < 0.2 %.
+DEFAULT_SIM_DT = 1e-4
+#: Default simulated time after touchdown [s]: the deceleration, the inversion and the rebound.
+DEFAULT_DURATION_S = 1.0
+
+
+class SimulationError(RuntimeError):
+    """The simulation stopped being finite (the message names the lander and its parameters)."""
+
+
+class LanderBatch:
+    """N landers integrated together with a fixed step ``sim_dt`` [s].
+
+    Each lander starts at its touchdown instant (the free fall is analytic). ``step`` takes the
+    hinge damping [N m s/rad] and the ratchet state of every lander for the coming interval.
+    """
+
+    def __init__(self, params: Sequence[LanderParams], sim_dt: float = DEFAULT_SIM_DT):
+        if not (isinstance(sim_dt, (int, float)) and math.isfinite(sim_dt) and 0 < sim_dt <= 1e-2):
+            raise ValueError(f"sim_dt = {sim_dt!r} is outside its valid range (0, 0.01] s")
+        if len(params) == 0:
+            raise ValueError("params must hold at least one LanderParams")
+        self.sim_dt = float(sim_dt)
+        self.tables = TableSet()
+        n = len(params)
+        self.params: list[LanderParams] = list(params)
+        self.param_rows = np.zeros((n, K.N_PARAMS))
+        self.state = np.zeros((n, 4))
+        self.state0 = np.zeros((n, 4))
+        self.acc = np.zeros((n, K.N_ACC))
+        self.energy0 = np.zeros(n)
+        self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
+        self._energy = np.zeros((n, 3))
+        for i, p in enumerate(params):
+            self.reset_one(i, p)
+
+    @property
+    def n(self) -> int:
+        return self.state.shape[0]
+
+    def reset_one(self, i: int, params: LanderParams) -> None:
+        """Put lander ``i`` at its touchdown instant with new parameters."""
+        self.params[i] = params
+        self.param_rows[i] = pack(params, self.tables)
+        s0 = initial_state(params)
+        self.state0[i] = s0
+        self.state[i] = s0
+        self.acc[i] = initial_acc(s0)
+        self.damping[i] = params.effective_hinge_damping
+        one = slice(i, i + 1)
+        K.energy_batch(self.state[one], self.param_rows[one], self.tables.array,
+                       self.damping[one], 0.0, self._energy[one])
+        self.energy0[i] = self._energy[i].sum()
+        K.start_leapfrog(self.state[one], self.param_rows[one], self.tables.array,
+                         self.damping[one], self.sim_dt)
+
+    def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:
+        """Advance every lander by ``n_substeps * sim_dt`` seconds."""
+        self.damping[:] = damping
+        K.step_batch(
+            self.state,
+            self.acc,
+            self.param_rows,
+            self.tables.array,
+            self.damping,
+            np.ascontiguousarray(ratchet, dtype=np.bool_),
+            int(n_substeps),
+            self.sim_dt,
+        )
+
+    def check_finite(self) -> None:
+        bad = np.flatnonzero(self.acc[:, K.A_NONFINITE])
+        if bad.size:
+            i = int(bad[0])
+            raise SimulationError(
+                f"lander {i} became non-finite at t = {self.acc[i, K.A_T]:.6g} s after touchdown "
+                f"(sim_dt = {self.sim_dt:g} s); its parameters: {self.params[i].to_dict()}. "
+                "A smaller sim_dt or less extreme parameters keep it finite."
+            )
+
+    def energies(self) -> np.ndarray:
+        """(N, 3): kinetic, gravitational and elastic energy now [J]."""
+        K.energy_batch(self.state, self.param_rows, self.tables.array, self.damping, self.sim_dt,
+                       self._energy)
+        return self._energy.copy()
+
+    def metrics(self, i: int) -> DropMetrics:
+        e_now = float(self.energies()[i].sum())
+        return metrics_from_acc(self.params[i], self.acc[i], self.state0[i], self.energy0[i], e_now)
+
+    def all_metrics(self) -> list[DropMetrics]:
+        e = self.energies().sum(1)
+        return [
+            metrics_from_acc(p, self.acc[i], self.state0[i], self.energy0[i], float(e[i]))
+            for i, p in enumerate(self.params)
+        ]
+
+
+@dataclass(frozen=True)
+class DropResult:
+    """One drop: its metrics and, when recorded, its time history (arrays over time)."""
+
+    params: LanderParams
+    metrics: DropMetrics
+    time: np.ndarray | None = None  # from release [s]
+    y: np.ndarray | None = None  # chassis height [m]
+    vy: np.ndarray | None = None  # chassis velocity [m/s]
+    phi: np.ndarray | None = None  # leg deflection [rad]
+    vphi: np.ndarray | None = None  # [rad/s]
+    acceleration: np.ndarray | None = None  # kinematic y_G'' over each recorded interval [m/s^2]
+    ground_force: np.ndarray | None = None  # [N]
+    energy_error: np.ndarray | None = None  # energy + dissipated - initial [J]
+
+
+def _steps(duration_s: float, sim_dt: float) -> int:
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"duration_s = {duration_s!r} is outside its valid range (0, inf) s")
+    return max(1, int(round(duration_s / sim_dt)))
+
+
+def simulate_drop(
+    params: LanderParams | None = None,
+    *,
+    sim_dt: float = DEFAULT_SIM_DT,
+    duration_s: float = DEFAULT_DURATION_S,
+    ratchet: bool = False,
+    record_every: int | None = 10,
+) -> DropResult:
+    """Simulate one landing of ``params`` (Table 2 by default) for ``duration_s`` after touchdown.
+
+    ``ratchet=True`` engages the ratchet from touchdown on (the leg compresses but never
+    returns). ``record_every`` substeps a sample of the time history is kept (``None``: metrics
+    only, one kernel call). Raises :class:`SimulationError` if the state goes non-finite.
+    """
+    params = LanderParams() if params is None else params
+    batch = LanderBatch([params], sim_dt)
+    n_total = _steps(duration_s, sim_dt)
+    damping = np.array([params.effective_hinge_damping])
+    engaged = np.array([ratchet])
+    if record_every is None:
+        batch.step(damping, engaged, n_total)
+        batch.check_finite()
+        return DropResult(params, batch.metrics(0))
+    if int(record_every) < 1:
+        raise ValueError(f"record_every = {record_every!r} is outside its valid range [1, inf)")
+    record_every = int(record_every)
+    n_rec = n_total // record_every
+    hist = np.empty((n_rec + 1, 8))
+    t0 = params.touchdown_time_s
+
+    def sample(k: int) -> None:
+        st = batch.state[0]
+        e = batch.energies()[0].sum()
+        a = batch.acc[0]
+        diss = a[K.A_W_HINGE] + a[K.A_W_GROUND] + a[K.A_W_FRICTION] + a[K.A_W_STOP] + a[K.A_W_RATCHET]
+        hist[k] = (t0 + a[K.A_T], st[0], st[1], st[2], st[3], a[K.A_ACC], a[K.A_FN],
+                   e + diss - batch.energy0[0])
+
+    sample(0)
+    hist[0, 5] = 0.0
+    for k in range(1, n_rec + 1):
+        batch.step(damping, engaged, record_every)
+        sample(k)
+    rest = n_total - n_rec * record_every
+    if rest:
+        batch.step(damping, engaged, rest)
+    batch.check_finite()
+    return DropResult(
+        params,
+        batch.metrics(0),
+        time=hist[:, 0],
+        y=hist[:, 1],
+        vy=hist[:, 2],
+        phi=hist[:, 3],
+        vphi=hist[:, 4],
+        acceleration=hist[:, 5],
+        ground_force=hist[:, 6],
+        energy_error=hist[:, 7],
+    )
+
+
+def simulate_batch(
+    params: Sequence[LanderParams],
+    *,
+    sim_dt: float = DEFAULT_SIM_DT,
+    duration_s: float = DEFAULT_DURATION_S,
+    ratchet: bool | Sequence[bool] = False,
+) -> list[DropMetrics]:
+    """Simulate many passive landings in one batched kernel call; returns their metrics."""
+    batch = LanderBatch(params, sim_dt)
+    damping = np.array([p.effective_hinge_damping for p in params])
+    engaged = np.broadcast_to(np.asarray(ratchet, dtype=bool), (len(params),)).copy()
+    batch.step(damping, engaged, _steps(duration_s, sim_dt))
+    batch.check_finite()
+    return batch.all_metrics()
