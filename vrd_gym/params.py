@@ -135,7 +135,7 @@ class LanderParams:
     spring_preload_Nm: float | None = None  # M_0 of Eqs 26-27; None: model default
     spring_rate_Nm_per_rad: float | None = None  # k_lin of Eq 25 or k of Eqs 26-27; None: default
     preload_sharpness_per_rad: float = 500.0  # f of Eqs 26-27 (not given by the paper)
-    end_stop_stiffness_Nm_per_rad: float = 1000.0  # stop beyond the full stroke
+    end_stop_stiffness_Nm_per_rad: float = 300.0  # stop beyond the full stroke
     end_stop_damping_Nms_per_rad: float = 0.1
 
     # validation ranges (parameter -> valid range); masses strictly positive, etc.

@@ -29,9 +29,10 @@ __all__ = [
     "simulate_drop",
 ]
 
-#: Default integrator step [s], from the convergence study (experiments/convergence.py):
-#: halving it moves the peak deceleration and Y_d of every spring model by < 0.2 %.
-DEFAULT_SIM_DT = 1e-4
+#: Default integrator step [s], from the convergence study (``python -m experiments.convergence``):
+#: halving it moves the peak deceleration and Y_d of every spring model, damped or not, by less
+#: than 0.2 %, bottoming out on the end stop included (at 1e-4 s that case moves by up to 0.5 %).
+DEFAULT_SIM_DT = 5e-5
 #: Default simulated time after touchdown [s]: the deceleration, the inversion and the rebound.
 DEFAULT_DURATION_S = 1.0
 

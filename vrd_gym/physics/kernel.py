@@ -110,6 +110,12 @@ _TWO_OVER_PI = 2.0 / math.pi
 _jit = dict(nogil=True, cache=True, error_model="numpy")
 
 
+@nb.njit(inline="always", **_jit)
+def _arctan_torque(phi, m0, f):
+    """(2/pi) M_0 arctan(f phi) of Eqs 26-27."""
+    return _TWO_OVER_PI * m0 * math.atan(f * phi)
+
+
 @nb.njit(**_jit)
 def _arctan_preload(phi, m0, f):
     """(2/pi) M_0 arctan(f phi) of Eqs 26-27 and its integral from 0 (the potential)."""
@@ -120,79 +126,94 @@ def _arctan_preload(phi, m0, f):
     return torque, pot
 
 
-@nb.njit(**_jit)
-def spring_torque(phi, p, tables):
-    """Restoring torque M_k(varphi) of the spring model and its potential V_k(varphi).
-
-    Positive torque opposes a positive (compressing) deflection.
-    """
-    code = int(p[P_SPRING])
-    m0 = p[P_M0]
-    k = p[P_K]
-    f = p[P_F]
-    if code == 2:  # (A) linear, Eq 25
-        return k * phi, 0.5 * k * phi * phi
-    if code == 3:  # (B)/(C) preloaded, Eq 26
-        t, v = _arctan_preload(phi, m0, f)
-        return t + k * phi, v + 0.5 * k * phi * phi
-    if code == 1:  # (D) Eq 27 approximation
-        if phi < 0.0:
-            return k * phi, 0.5 * k * phi * phi
-        t, v = _arctan_preload(phi, m0, f)
-        return t + k * phi, v + 0.5 * k * phi * phi
-    # (D) the synthesised drum: the preload engages as in Eq 26, then the drum's own torque.
-    t, v = _arctan_preload(phi, m0, f)
-    if phi <= 0.0:
-        return t, v
+@nb.njit(inline="always", **_jit)
+def _drum_excess(phi, p, tables):
+    """The synthesised drum's torque above its preload M_0 at deflection phi > 0, and its integral."""
     row = int(p[P_TABLE])
     h = p[P_TABLE_DPHI]
+    m0 = p[P_M0]
     n = tables.shape[2]
     x = phi / h
     i = int(x)
     if i >= n - 1:  # beyond the stroke the drum holds its end torque (the end stop acts)
         last = tables[row, 0, n - 1] - m0
-        extra = phi - (n - 1) * h
-        return t + last, v + tables[row, 1, n - 1] + last * extra
+        return last, tables[row, 1, n - 1] + last * (phi - (n - 1) * h)
     w = x - i
     d0 = tables[row, 0, i] - m0
     d1 = tables[row, 0, i + 1] - m0
     dh = w * h
-    torque = t + d0 + (d1 - d0) * w
-    pot = v + tables[row, 1, i] + d0 * dh + 0.5 * (d1 - d0) * w * dh
-    return torque, pot
+    return d0 + (d1 - d0) * w, tables[row, 1, i] + d0 * dh + 0.5 * (d1 - d0) * w * dh
+
+
+@nb.njit(inline="always", **_jit)
+def spring_torque_only(phi, p, tables):
+    """Restoring torque M_k(varphi) of the spring model (positive opposes compression)."""
+    code = int(p[P_SPRING])
+    k = p[P_K]
+    if code == 2:  # (A) linear, Eq 25
+        return k * phi
+    if code == 3:  # (B)/(C) preloaded, Eq 26
+        return _arctan_torque(phi, p[P_M0], p[P_F]) + k * phi
+    if code == 1:  # (D) Eq 27 approximation
+        if phi < 0.0:
+            return k * phi
+        return _arctan_torque(phi, p[P_M0], p[P_F]) + k * phi
+    # (D) the synthesised drum: the preload engages as in Eq 26, then the drum's own torque
+    t = _arctan_torque(phi, p[P_M0], p[P_F])
+    if phi <= 0.0:
+        return t
+    d, _ = _drum_excess(phi, p, tables)
+    return t + d
 
 
 @nb.njit(**_jit)
-def _forces(y, vy, phi, vphi, c_hinge, p, tables):
+def spring_torque(phi, p, tables):
+    """Restoring torque M_k(varphi) of the spring model and its potential V_k(varphi)."""
+    code = int(p[P_SPRING])
+    k = p[P_K]
+    if code == 2:
+        return k * phi, 0.5 * k * phi * phi
+    if code == 3:
+        t, v = _arctan_preload(phi, p[P_M0], p[P_F])
+        return t + k * phi, v + 0.5 * k * phi * phi
+    if code == 1:
+        if phi < 0.0:
+            return k * phi, 0.5 * k * phi * phi
+        t, v = _arctan_preload(phi, p[P_M0], p[P_F])
+        return t + k * phi, v + 0.5 * k * phi * phi
+    t, v = _arctan_preload(phi, p[P_M0], p[P_F])
+    if phi <= 0.0:
+        return t, v
+    d, dv = _drum_excess(phi, p, tables)
+    return t + d, v + dv
+
+
+@nb.njit(inline="always", **_jit)
+def _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables):
     """Mass matrix, the generalised forces without damping, and the damping matrix.
 
     Damping is returned as a matrix C (generalised force -C q') so that the step can treat it
     implicitly: a large hinge damping on the light leg would otherwise limit the step.
     """
-    mc = p[P_MC]
     ml = p[P_ML]
     a = p[P_A]
     s = p[P_S]
-    g = p[P_G]
-    th = p[P_TH0] + phi
-    cth = math.cos(th)
-    sth = math.sin(th)
-    mt = mc + ml
+    mt = p[P_MC] + ml
     m12 = ml * a * cth
     m22 = ml * a * a + p[P_JQ]
 
     # ground at the foot: spring-damper that pushes but never pulls (Eq 24, interpreted)
     yp = y + s * sth
-    vyp = vy + s * cth * vphi
+    jy = s * cth  # y_P' = y' + jy varphi'
     fk = 0.0
     cg = 0.0
     if yp < 0.0:
         fk = -p[P_KGD] * yp
-        if fk - p[P_CGD] * vyp > 0.0:
+        if fk - p[P_CGD] * (vy + jy * vphi) > 0.0:
             cg = p[P_CGD]
         else:
-            fk = 0.0  # the damper would pull: the foot leaves the ground faster than it recovers
-    mk, _ = spring_torque(phi, p, tables)
+            fk = 0.0  # the damper would pull: the foot leaves faster than the ground recovers
+    mk = spring_torque_only(phi, p, tables)
     # end stop beyond the full stroke: stiff spring-damper, pushes only
     ks = 0.0
     cs = 0.0
@@ -203,156 +224,212 @@ def _forces(y, vy, phi, vphi, c_hinge, p, tables):
             cs = p[P_CEND]
         else:
             ks = 0.0
-    qy = -mt * g + fk + ml * a * sth * vphi * vphi
-    qphi = -ml * g * a * cth - mk - ks + s * cth * fk
-    jy = s * cth  # y_P' = y' + jy varphi'
+    qy = -mt * p[P_G] + fk + ml * a * sth * vphi * vphi
+    qphi = -ml * p[P_G] * a * cth - mk - ks + jy * fk
     c11 = cg
     c12 = cg * jy
     c22 = c_hinge + cs + cg * jy * jy
-    return mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, sth, cth
+    return mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy
+
+
+@nb.njit(**_jit)
+def _forces(y, vy, phi, vphi, c_hinge, p, tables):
+    th = p[P_TH0] + phi
+    cth = math.cos(th)
+    sth = math.sin(th)
+    r = _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables)
+    return r + (sth, cth)
 
 
 @nb.njit(**_jit)
 def _accelerations(y, vy, phi, vphi, c_hinge, p, tables):
     """Instantaneous accelerations and ground normal force of the continuous model (no friction)."""
-    mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, sth, cth = _forces(
-        y, vy, phi, vphi, c_hinge, p, tables
+    th = p[P_TH0] + phi
+    cth = math.cos(th)
+    sth = math.sin(th)
+    mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy = _forces_trig(
+        y, vy, phi, vphi, cth, sth, c_hinge, p, tables
     )
     qy -= c11 * vy + c12 * vphi
     qphi -= c12 * vy + c22 * vphi
     det = mt * m22 - m12 * m12
     ay = (m22 * qy - m12 * qphi) / det
     aphi = (mt * qphi - m12 * qy) / det
-    fn = fk - cg * (vy + p[P_S] * cth * vphi)
+    fn = fk - cg * (vy + jy * vphi)
     return ay, aphi, fn
 
 
 @nb.njit(**_jit)
-def _substep(st, acc, p, tables, c_hinge, ratchet, dt):
+def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
+    """Advance one lander by n_substeps, state and accumulators held in registers."""
+    if acc[A_NONFINITE] != 0.0:
+        return
     y = st[0]
     vy = st[1]
     phi = st[2]
     vphi = st[3]
-    mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, sth, cth = _forces(
-        y, vy, phi, vphi, c_hinge, p, tables
-    )
+    t = acc[A_T]
+    peak_dec = acc[A_PEAK_DEC]
+    peak_stroke = acc[A_PEAK_DEC_STROKE]
+    peak_fn = acc[A_PEAK_FN]
+    inverted = acc[A_INVERTED] != 0.0
+    e_d = acc[A_ED]
+    w_hinge = acc[A_W_HINGE]
+    w_ground = acc[A_W_GROUND]
+    w_fric = acc[A_W_FRICTION]
+    w_stop = acc[A_W_STOP]
+    w_ratchet = acc[A_W_RATCHET]
+    phi_max = acc[A_PHI_MAX]
+    y_max_post = acc[A_Y_MAX_POST]
+    y_min = acc[A_Y_MIN]
+    liftoff = acc[A_LIFTOFF]
+    a_meas = acc[A_ACC]
+    fn = acc[A_FN]
     s = p[P_S]
-    # (M + dt C) v1 = M v + dt Q: damping implicit, everything else explicit
-    a11 = mt + dt * c11
-    a12 = m12 + dt * c12
-    a22 = m22 + dt * c22
-    det_a = a11 * a22 - a12 * a12
-    r1 = mt * vy + m12 * vphi + dt * qy
-    r2 = m12 * vy + m22 * vphi + dt * qphi
-    vy1 = (a22 * r1 - a12 * r2) / det_a
-    vphi1 = (a11 * r2 - a12 * r1) / det_a
-    jy = s * cth
-    fn = fk - cg * (vy1 + jy * vphi1)  # the ground force this step applied
+    kgd = p[P_KGD]
+    kend = p[P_KEND]
+    mu = p[P_MU]
+    vtol = p[P_VTOL]
+    phi_end = p[P_PHI_END]
+    inv_dt = 1.0 / dt
+    th = p[P_TH0] + phi
+    cth = math.cos(th)
+    sth = math.sin(th)
+    for _ in range(n_substeps):
+        mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy = _forces_trig(
+            y, vy, phi, vphi, cth, sth, c_hinge, p, tables
+        )
+        # (M + dt C) v1 = M v + dt Q: damping implicit, everything else explicit
+        a11 = mt + dt * c11
+        a12 = m12 + dt * c12
+        a22 = m22 + dt * c22
+        inv_det_a = 1.0 / (a11 * a22 - a12 * a12)
+        r1 = mt * vy + m12 * vphi + dt * qy
+        r2 = m12 * vy + m22 * vphi + dt * qphi
+        vy1 = (a22 * r1 - a12 * r2) * inv_det_a
+        vphi1 = (a11 * r2 - a12 * r1) * inv_det_a
+        fn = fk - cg * (vy1 + jy * vphi1)  # the ground force this step applies
 
-    # Coulomb friction at the foot, implicit: the tangential velocity after the step decides
-    # the force, so a sliding foot stops exactly instead of chattering.
-    ft = 0.0
-    mu_n = p[P_MU] * fn
-    if mu_n > 0.0:
-        jx = -s * sth  # x_P' = jx * varphi'
-        w = jx * jx * a11 / det_a  # inverse effective mass of the foot along x in this step
-        v_star = jx * vphi1
-        vtol = p[P_VTOL]
-        sgn = 1.0 if v_star > 0.0 else -1.0
-        v_out = v_star - dt * w * mu_n * sgn
-        if v_out * sgn >= vtol:
-            ft = -mu_n * sgn
+        # Coulomb friction at the foot, implicit: the tangential velocity after the step
+        # decides the force, so a sliding foot stops exactly instead of chattering.
+        ft = 0.0
+        mu_n = mu * fn
+        jx = -s * sth  # x_P' = jx varphi'
+        if mu_n > 0.0:
+            w = jx * jx * a11 * inv_det_a  # inverse effective mass of the foot along x
+            v_star = jx * vphi1
+            sgn = 1.0 if v_star > 0.0 else -1.0
+            if (v_star - dt * w * mu_n * sgn) * sgn >= vtol:
+                ft = -mu_n * sgn
+            else:
+                ft = -mu_n * (v_star / (1.0 + dt * w * mu_n / vtol)) / vtol
+            vy1 += dt * (-a12 * inv_det_a) * jx * ft
+            vphi1 += dt * (a11 * inv_det_a) * jx * ft
+            fn = fk - cg * (vy1 + jy * vphi1)
+
+        vphi_damped = vphi1
+        # The ratchet: while engaged the leg may compress but never turn back (varphi' >= 0).
+        # A constraint impulse on varphi alone (a torque between leg and chassis) removes the
+        # backward motion: M dv = (0, lam), lam = -varphi' det(M) / M_11.
+        lam = 0.0
+        if ratchet and vphi1 < 0.0:
+            lam = -vphi1 * (mt * m22 - m12 * m12) / mt
+            vy1 = vy1 + m12 * vphi1 / mt
+            vphi1 = 0.0
+
+        # Energy ledger: each dissipative force's work over the step with the mean of the
+        # velocities before and after the kick, which is exactly the kick's kinetic-energy
+        # change M (v1 - v0).(v0 + v1)/2: the ledger adds no drift of its own.
+        vphi_mid = 0.5 * (vphi + vphi1)
+        vy_mid = 0.5 * (vy + vy1)
+        w_hinge += c_hinge * vphi_damped * vphi_mid * dt
+        if over > 0.0:
+            w_stop += (ks + cs * vphi_damped - kend * over) * vphi_mid * dt
+        if yp < 0.0:  # (k pen - F_n) y_P': the damper and the no-pull clamp
+            w_ground += -(fn + kgd * yp) * (vy_mid + jy * vphi_mid) * dt
+        if ft != 0.0:
+            w_fric += -ft * jx * vphi_mid * dt
+        w_ratchet += -lam * vphi_mid
+
+        # metrics of this step
+        a_meas = (vy1 - vy) * inv_dt
+        if a_meas > peak_dec:
+            peak_dec = a_meas
+        if fn > peak_fn:
+            peak_fn = fn
+        if not inverted:
+            if a_meas > peak_stroke:
+                peak_stroke = a_meas
+            if vy1 < 0.0:
+                e_d += -fn * vy_mid * dt  # Eq 28: F_y dy_G while the chassis moves down
+            else:
+                # Inversion: positions are piecewise linear in time, so the lowest point is y
+                # itself, reached at t; the half step down before it still counts toward E_d.
+                # Both are continuous in the parameters (needed by the Table 4 fit).
+                e_d += -fn * 0.5 * vy * dt
+                inverted = True
+                acc[A_INVERTED] = 1.0
+                acc[A_T_INV] = t
+                acc[A_Y_INV] = y
+                y_max_post = y
+
+        # drift
+        y = y + dt * vy1
+        d = dt * vphi1
+        phi = phi + d
+        vy = vy1
+        vphi = vphi1
+        t += dt
+        # rotate (cos, sin) of the leg angle by d instead of recomputing them
+        if -0.02 < d < 0.02:
+            d2 = d * d
+            cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)))
+            sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))))
+            c_new = cth * cd - sth * sd
+            sth = sth * cd + cth * sd
+            cth = c_new
         else:
-            v_in = v_star / (1.0 + dt * w * mu_n / vtol)
-            ft = -mu_n * v_in / vtol
-        vy1 += dt * (-a12 / det_a) * jx * ft
-        vphi1 += dt * (a11 / det_a) * jx * ft
+            th = p[P_TH0] + phi
+            cth = math.cos(th)
+            sth = math.sin(th)
 
-    vy_damped = vy1
-    vphi_damped = vphi1
-    # The ratchet: while engaged the leg may compress but never turn back (varphi' >= 0). A
-    # constraint impulse on varphi alone (a torque between leg and chassis) removes the backward
-    # motion: M dv = (0, lam), lam = -varphi' det(M) / M_11.
-    lam = 0.0
-    if ratchet and vphi1 < 0.0:
-        lam = -vphi1 * (mt * m22 - m12 * m12) / mt
-        vy1 = vy1 + m12 * vphi1 / mt
-        vphi1 = 0.0
+        if inverted:
+            if y > y_max_post:
+                y_max_post = y
+            if y + s * sth > 0.0:
+                liftoff = 1.0
+        if phi > phi_max:
+            phi_max = phi
+        if phi > phi_end and acc[A_BOTTOMED] == 0.0:
+            acc[A_BOTTOMED] = 1.0
+            acc[A_T_BOTTOM] = t
+        if y < y_min:
+            y_min = y
+        if y <= 0.0:
+            acc[A_CRASHED] = 1.0
 
-    y1 = y + dt * vy1
-    phi1 = phi + dt * vphi1
-
-    # Energy ledger: the work of each dissipative force over the step, with the mean of the
-    # velocities before and after the kick. That is exactly the kick's kinetic-energy change,
-    # M (v1 - v0) . (v0 + v1) / 2, so the ledger adds no drift of its own.
-    vphi_mid = 0.5 * (vphi + vphi1)
-    vy_mid = 0.5 * (vy + vy1)
-    acc[A_W_HINGE] += c_hinge * vphi_damped * vphi_mid * dt
-    if over > 0.0:
-        acc[A_W_STOP] += (ks + cs * vphi_damped - p[P_KEND] * over) * vphi_mid * dt
-    if yp < 0.0:  # (k pen - F_n) y_P': the damper and the no-pull clamp
-        fn_damped = fk - cg * (vy_damped + jy * vphi_damped)
-        acc[A_W_GROUND] += -(fn_damped + p[P_KGD] * yp) * (vy_mid + jy * vphi_mid) * dt
-    if ft != 0.0:
-        acc[A_W_FRICTION] += -ft * (-s * sth) * vphi_mid * dt
-    acc[A_W_RATCHET] += -lam * vphi_mid
-    th1 = p[P_TH0] + phi1
-    yp1 = y1 + s * math.sin(th1)
-
-    # metrics
-    a_meas = (vy1 - vy) / dt
-    t1 = acc[A_T] + dt
-    acc[A_T] = t1
+    st[0] = y
+    st[1] = vy
+    st[2] = phi
+    st[3] = vphi
+    acc[A_T] = t
+    acc[A_PEAK_DEC] = peak_dec
+    acc[A_PEAK_DEC_STROKE] = peak_stroke
+    acc[A_PEAK_SF] = peak_dec + p[P_G]
+    acc[A_PEAK_FN] = peak_fn
+    acc[A_ED] = e_d
+    acc[A_W_HINGE] = w_hinge
+    acc[A_W_GROUND] = w_ground
+    acc[A_W_FRICTION] = w_fric
+    acc[A_W_STOP] = w_stop
+    acc[A_W_RATCHET] = w_ratchet
+    acc[A_PHI_MAX] = phi_max
+    acc[A_Y_MAX_POST] = y_max_post
+    acc[A_Y_MIN] = y_min
+    acc[A_LIFTOFF] = liftoff
     acc[A_ACC] = a_meas
     acc[A_FN] = fn
-    if a_meas > acc[A_PEAK_DEC]:
-        acc[A_PEAK_DEC] = a_meas
-    if a_meas + p[P_G] > acc[A_PEAK_SF]:
-        acc[A_PEAK_SF] = a_meas + p[P_G]
-    if fn > acc[A_PEAK_FN]:
-        acc[A_PEAK_FN] = fn
-    if acc[A_INVERTED] == 0.0:
-        if a_meas > acc[A_PEAK_DEC_STROKE]:
-            acc[A_PEAK_DEC_STROKE] = a_meas
-        acc[A_ED] += -fn * 0.5 * (vy + vy1) * dt  # Eq 28: F_y dy_G while the chassis moves down
-        if vy1 >= 0.0:
-            acc[A_INVERTED] = 1.0
-            acc[A_T_INV] = t1
-            acc[A_Y_INV] = y1
-            acc[A_Y_MAX_POST] = y1
-    else:
-        if y1 > acc[A_Y_MAX_POST]:
-            acc[A_Y_MAX_POST] = y1
-        if yp1 > 0.0:
-            acc[A_LIFTOFF] = 1.0
-    if phi1 > acc[A_PHI_MAX]:
-        acc[A_PHI_MAX] = phi1
-    if phi1 > p[P_PHI_END] and acc[A_BOTTOMED] == 0.0:
-        acc[A_BOTTOMED] = 1.0
-        acc[A_T_BOTTOM] = t1
-    if y1 < acc[A_Y_MIN]:
-        acc[A_Y_MIN] = y1
-    if y1 <= 0.0:
-        acc[A_CRASHED] = 1.0
-
-    st[0] = y1
-    st[1] = vy1
-    st[2] = phi1
-    st[3] = vphi1
-
-
-@nb.njit(**_jit)
-def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
-    if acc[A_NONFINITE] != 0.0:
-        return
-    for _ in range(n_substeps):
-        _substep(st, acc, p, tables, c_hinge, ratchet, dt)
-    if not (
-        math.isfinite(st[0])
-        and math.isfinite(st[1])
-        and math.isfinite(st[2])
-        and math.isfinite(st[3])
-    ):
+    if not (math.isfinite(y) and math.isfinite(vy) and math.isfinite(phi) and math.isfinite(vphi)):
         acc[A_NONFINITE] = 1.0
 
 

@@ -109,7 +109,7 @@ def metrics_from_acc(
         peak_specific_force=float(acc[K.A_PEAK_SF]),
         peak_over_best=peak / best if best > 0.0 else math.nan,
         eta_E_eff=eta,
-        eps_peak_vs_theoretical=(peak_stroke - theoretical) / theoretical,
+        eps_peak_vs_theoretical=(peak_stroke - theoretical) / theoretical if theoretical > 0 else math.nan,
         eps_eta_vs_theoretical=eta - 1.0,
         rebound_height=max(rebound, 0.0),
         lifted_off=bool(acc[K.A_LIFTOFF]),

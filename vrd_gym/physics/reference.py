@@ -47,10 +47,9 @@ def _rhs_factory(row: np.ndarray, tables: np.ndarray, c_hinge: float):
 
     def rhs(t, x):
         y, vy, phi, vphi = x[0], x[1], x[2], x[3]
-        mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, sth, cth = forces(
+        mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy, sth, cth = forces(
             y, vy, phi, vphi, c_hinge, p, tables
         )
-        jy = s * cth
         vyp = vy + jy * vphi
         fn = fk - cg * vyp
         jx = -s * sth
