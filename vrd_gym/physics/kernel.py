@@ -285,6 +285,11 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
     liftoff = acc[A_LIFTOFF]
     a_meas = acc[A_ACC]
     fn = acc[A_FN]
+    t_inv = acc[A_T_INV]
+    y_inv = acc[A_Y_INV]
+    bottomed = acc[A_BOTTOMED]
+    t_bottom = acc[A_T_BOTTOM]
+    crashed = acc[A_CRASHED]
     s = p[P_S]
     kgd = p[P_KGD]
     kend = p[P_KEND]
@@ -368,9 +373,8 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
                 # Both are continuous in the parameters (needed by the Table 4 fit).
                 e_d += -fn * 0.5 * vy * dt
                 inverted = True
-                acc[A_INVERTED] = 1.0
-                acc[A_T_INV] = t
-                acc[A_Y_INV] = y
+                t_inv = t
+                y_inv = y
                 y_max_post = y
 
         # drift
@@ -400,13 +404,13 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
                 liftoff = 1.0
         if phi > phi_max:
             phi_max = phi
-        if phi > phi_end and acc[A_BOTTOMED] == 0.0:
-            acc[A_BOTTOMED] = 1.0
-            acc[A_T_BOTTOM] = t
+        if phi > phi_end and bottomed == 0.0:
+            bottomed = 1.0
+            t_bottom = t
         if y < y_min:
             y_min = y
         if y <= 0.0:
-            acc[A_CRASHED] = 1.0
+            crashed = 1.0
 
     st[0] = y
     st[1] = vy
@@ -429,6 +433,12 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
     acc[A_LIFTOFF] = liftoff
     acc[A_ACC] = a_meas
     acc[A_FN] = fn
+    acc[A_INVERTED] = 1.0 if inverted else 0.0
+    acc[A_T_INV] = t_inv
+    acc[A_Y_INV] = y_inv
+    acc[A_BOTTOMED] = bottomed
+    acc[A_T_BOTTOM] = t_bottom
+    acc[A_CRASHED] = crashed
     if not (math.isfinite(y) and math.isfinite(vy) and math.isfinite(phi) and math.isfinite(vphi)):
         acc[A_NONFINITE] = 1.0
 
