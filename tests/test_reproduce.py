@@ -1,0 +1,170 @@
+"""The paper reproduction (experiments.reproduce): its --quick run end to end, and its pieces."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from experiments import paper_values as PV
+from experiments import reproduce as R
+from vrd_gym import LanderParams
+
+ROOT = Path(__file__).resolve().parents[1]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+ROW_KEYS = {"config", "damped", "lambda1", "lambda2", "fit_error", "peak_deceleration",
+            "eta_E_eff", "rebound_height", "paper"}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduction")
+    proc = subprocess.run(
+        [sys.executable, "-m", "experiments.reproduce", "--quick", "--json", "--no-progress",
+         "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return out, json.loads(proc.stdout), proc
+
+
+def test_quick_run_is_quick(quick_run):
+    _, result, _ = quick_run
+    assert result["settings"]["quick"] is True
+    assert result["wall_time_s"] < 60.0
+    assert result["sections"] == list(R.SECTIONS)
+
+
+def test_json_is_one_object_on_stdout(quick_run):
+    _, result, proc = quick_run
+    assert proc.stdout.strip().count("\n") == 0
+    assert isinstance(result, dict)
+
+
+def test_table4_json_rows(quick_run):
+    _, result, _ = quick_run
+    rows = result["table4"]
+    assert len(rows) == len(PV.TABLE4) + 1  # every printed row and the theoretical best
+    for row in rows:
+        assert ROW_KEYS <= set(row), set(row) ^ ROW_KEYS
+        assert isinstance(row["damped"], bool)
+        assert isinstance(row["paper"], dict) and row["paper"]
+    keys = [r["key"] for r in rows]
+    assert keys[:-1] == [r["key"] for r in PV.TABLE4]
+    assert keys[-1] == "theoretical-best"
+    by = {r["key"]: r for r in rows}
+    for r in rows[:-1]:
+        printed = next(p for p in PV.TABLE4 if p["key"] == r["key"])
+        assert r["paper"]["peak_deceleration"] == printed["peak_deceleration"]
+        assert r["paper"]["lambda1"] == printed["lambda1"]
+        # the Eqs 35-36 fit reaches the paper's 1e-8 (the reference is fitted in H only)
+        assert r["fit_error"] is not None and r["fit_error"] < 1e-8, r
+        assert r["peak_deceleration"] > 0 and 0 < r["eta_E_eff"] <= 1.0
+        assert r["lambda2"] == pytest.approx(r["drop_height_m"] + r["Y_d"])
+        assert r["Y_d"] == pytest.approx(result["reference"]["Y_d_star"], rel=1e-8)
+        assert r["E_d"] == pytest.approx(result["reference"]["E_d_star"], rel=1e-8)
+    assert by["theoretical-best"]["paper"]["peak_deceleration"] == 29.27
+    assert by["vrd-damped"]["fitted"] is False
+    assert len(result["table4_eq27"]) == 5
+
+
+def test_table2_reproduces_the_synthesis(quick_run):
+    _, result, _ = quick_run
+    rows = {r["quantity"]: r for r in result["table2"]["rows"]}
+    for q in ("E_d", "F_y", "eta_E", "eta_E_eff"):
+        assert rows[q]["within_2_percent"], rows[q]
+    assert rows["eta_E"]["model"] == pytest.approx(0.44692, abs=5e-6)
+    for r in rows.values():  # every number that does not reproduce names a reason
+        assert r["within_2_percent"] or (r["reason_category"] and r["reason"])
+    assert result["table2"]["parameters_match_table2"] is True
+
+
+def test_every_miss_has_a_reason(quick_run):
+    _, result, _ = quick_run
+    cats = {R.REASON_PAPER, R.REASON_UNSTATED, R.REASON_MODEL}
+    for c in result["comparisons"]:
+        if c["deviation"] is not None and not c["within_2_percent"]:
+            assert c["reason"], c
+            assert set(c["reason_category"].split("; ")) <= cats, c
+
+
+def test_files_written(quick_run):
+    out, result, _ = quick_run
+    for name in result["files"]:
+        assert (out / name).is_file(), name
+    pngs = [n for n in result["files"] if n.endswith(".png")]
+    for fig in ("fig6", "fig8", "fig9", "fig10", "fig11", "fig12", "optimisation", "rollouts"):
+        assert any(n.startswith(fig) for n in pngs), fig
+    for name in pngs:
+        data = (out / name).read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 10_000, name
+    with (out / "table4.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(PV.TABLE4) + 1
+    assert {"config", "lambda1", "lambda2", "fit_error", "peak_deceleration", "paper_lambda1",
+            "paper_peak_deceleration"} <= set(rows[0])
+    with (out / "fig11_mass_gravity.csv").open() as fh:
+        grid = list(csv.DictReader(fh))
+    n_m, n_g = R.Settings.coarse().mass_gravity_shape
+    assert len(grid) == n_m * n_g
+    assert {"lander_mass_kg", "gravity_m_s2", "peak_deceleration", "infeasible"} <= set(grid[0])
+    for name in ("table2.csv", "table4_eq27.csv", "fig11_stiffness_friction.csv",
+                 "optimisation.csv", "rollouts_summary.csv"):
+        assert (out / name).stat().st_size > 0, name
+
+
+def test_report(quick_run):
+    out, result, _ = quick_run
+    text = (out / "REPORT.md").read_text()
+    for heading in ("## How the paper is read", "## Table 2", "## Table 4", "## Figure 6",
+                    "## Figure 8", "## Figure 9", "## Figure 10", "## Figure 11", "## Figure 12",
+                    "## The design optimisation", "## Scripted rollouts", "## Which numbers"):
+        assert heading in text, heading
+    for name in result["files"]:
+        if name.endswith(".png") and not name.startswith("rollouts_maps"):
+            assert f"]({name})" in text, name
+    assert str(out) not in text  # no absolute path of the machine in the report
+    assert not re.search(r"\bnan\b", text, flags=re.IGNORECASE)  # missing values print as —
+
+
+def test_paper_values_are_the_printed_ones():
+    assert PV.TABLE2_CHARACTERISTICS["eta_E"][0] == 0.44692
+    assert [r["peak_deceleration"] for r in PV.TABLE4] == [
+        59.80, 50.27, 44.59, 37.70, 130.07, 67.28, 100.40, 53.58, 31.09, 29.67, 29.31]
+    assert R.Settings.table5_shapes() == ((301, 100), (100, 100))
+
+
+def test_paper_self_checks_flag_the_leg_mass_rows():
+    checks = {c["key"]: c for c in R._paper_self_checks()}
+    assert checks["linear-damped"]["consistent"]
+    for k in ("vrd-leg-0.5", "vrd-leg-0.2", "vrd-leg-0.1"):
+        assert not checks[k]["consistent"]
+
+
+def test_rollout_policy_interface():
+    p = LanderParams(drop_height_m=0.3)
+    seen = []
+
+    def policy(obs, info):
+        seen.append(info["step"])
+        assert obs["phi_rad"].shape == (2,) and info["inverted"].dtype == bool
+        return np.array([0.01, 0.02]), np.zeros(2, dtype=bool)
+
+    out = R.rollout([p, p], policy, sim_dt=1e-4, control_dt=2e-3, duration_s=0.05, record=True)
+    assert seen == list(range(25))
+    assert out["damping"].shape == (26, 2) and np.all(out["damping"][:, 1] == 0.02)
+    assert len(out["metrics"]) == 2
+    passive = R.rollout([p], R.PassiveDamping(), sim_dt=1e-4, control_dt=1e-3,
+                        duration_s=0.5)["metrics"][0]
+    ratchet = R.rollout([p], R.RatchetAtInversion(), sim_dt=1e-4, control_dt=1e-3,
+                        duration_s=0.5)["metrics"][0]
+    assert ratchet.rebound_height < 0.5 * passive.rebound_height
+    assert math.isclose(ratchet.peak_deceleration_stroke, passive.peak_deceleration_stroke,
+                        rel_tol=1e-9)
