@@ -128,21 +128,24 @@ def _arctan_preload(phi, m0, f):
 
 @nb.njit(inline="always", **_jit)
 def _drum_excess(phi, p, tables):
-    """The synthesised drum's torque above its preload M_0 at deflection phi > 0, and its integral."""
+    """The synthesised drum's torque above its preload M_0 at deflection phi > 0, and its integral.
+
+    The same arithmetic as the kernel's inlined lookup, so both give identical torques.
+    """
     row = int(p[P_TABLE])
     h = p[P_TABLE_DPHI]
     m0 = p[P_M0]
     n = tables.shape[2]
-    x = phi / h
+    x = phi * (1.0 / h)
     i = int(x)
     if i >= n - 1:  # beyond the stroke the drum holds its end torque (the end stop acts)
         last = tables[row, 0, n - 1] - m0
         return last, tables[row, 1, n - 1] + last * (phi - (n - 1) * h)
     w = x - i
-    d0 = tables[row, 0, i] - m0
-    d1 = tables[row, 0, i + 1] - m0
+    d0 = tables[row, 0, i]
+    slope = tables[row, 0, i + 1] - d0
     dh = w * h
-    return d0 + (d1 - d0) * w, tables[row, 1, i] + d0 * dh + 0.5 * (d1 - d0) * w * dh
+    return d0 - m0 + slope * w, tables[row, 1, i] + (d0 - m0) * dh + 0.5 * slope * w * dh
 
 
 @nb.njit(inline="always", **_jit)
@@ -189,47 +192,54 @@ def spring_torque(phi, p, tables):
 
 
 @nb.njit(inline="always", **_jit)
-def _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables):
+def _forces_scalar(y, vy, phi, vphi, cth, sth, c_hinge, mk, ml, a, s, mt, m22, g, kgd, cgd,
+                   phi_end, kend, cend):
     """Mass matrix, the generalised forces without damping, and the damping matrix.
 
-    Damping is returned as a matrix C (generalised force -C q') so that the step can treat it
-    implicitly: a large hinge damping on the light leg would otherwise limit the step.
+    Scalars only (no arrays), so that the hot loop carries no reference counting. ``mk`` is
+    the spring torque at ``phi``. Damping is returned as a matrix C (generalised force -C q')
+    so that the step can treat it implicitly: a large hinge damping on the light leg would
+    otherwise limit the step.
     """
-    ml = p[P_ML]
-    a = p[P_A]
-    s = p[P_S]
-    mt = p[P_MC] + ml
     m12 = ml * a * cth
-    m22 = ml * a * a + p[P_JQ]
-
     # ground at the foot: spring-damper that pushes but never pulls (Eq 24, interpreted)
     yp = y + s * sth
     jy = s * cth  # y_P' = y' + jy varphi'
     fk = 0.0
     cg = 0.0
     if yp < 0.0:
-        fk = -p[P_KGD] * yp
-        if fk - p[P_CGD] * (vy + jy * vphi) > 0.0:
-            cg = p[P_CGD]
+        fk = -kgd * yp
+        if fk - cgd * (vy + jy * vphi) > 0.0:
+            cg = cgd
         else:
             fk = 0.0  # the damper would pull: the foot leaves faster than the ground recovers
-    mk = spring_torque_only(phi, p, tables)
     # end stop beyond the full stroke: stiff spring-damper, pushes only
     ks = 0.0
     cs = 0.0
-    over = phi - p[P_PHI_END]
+    over = phi - phi_end
     if over > 0.0:
-        ks = p[P_KEND] * over
-        if ks + p[P_CEND] * vphi > 0.0:
-            cs = p[P_CEND]
+        ks = kend * over
+        if ks + cend * vphi > 0.0:
+            cs = cend
         else:
             ks = 0.0
-    qy = -mt * p[P_G] + fk + ml * a * sth * vphi * vphi
-    qphi = -ml * p[P_G] * a * cth - mk - ks + jy * fk
+    qy = -mt * g + fk + ml * a * sth * vphi * vphi
+    qphi = -ml * g * a * cth - mk - ks + jy * fk
     c11 = cg
     c12 = cg * jy
     c22 = c_hinge + cs + cg * jy * jy
     return mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy
+
+
+@nb.njit(inline="always", **_jit)
+def _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables):
+    ml = p[P_ML]
+    a = p[P_A]
+    return _forces_scalar(
+        y, vy, phi, vphi, cth, sth, c_hinge, spring_torque_only(phi, p, tables), ml, a, p[P_S],
+        p[P_MC] + ml, ml * a * a + p[P_JQ], p[P_G], p[P_KGD], p[P_CGD], p[P_PHI_END], p[P_KEND],
+        p[P_CEND],
+    )
 
 
 @nb.njit(**_jit)
@@ -297,12 +307,49 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
     vtol = p[P_VTOL]
     phi_end = p[P_PHI_END]
     inv_dt = 1.0 / dt
-    th = p[P_TH0] + phi
+    th0 = p[P_TH0]
+    th = th0 + phi
     cth = math.cos(th)
     sth = math.sin(th)
+    # every per-lander constant as a scalar: the loop passes no arrays to inlined functions,
+    # which would otherwise cost reference-count calls on every substep
+    ml = p[P_ML]
+    a = p[P_A]
+    mt = p[P_MC] + ml
+    m22 = ml * a * a + p[P_JQ]
+    g = p[P_G]
+    cgd = p[P_CGD]
+    cend = p[P_CEND]
+    code = int(p[P_SPRING])
+    m0 = p[P_M0]
+    k_spring = p[P_K]
+    f_sharp = p[P_F]
+    row = int(p[P_TABLE])
+    h = p[P_TABLE_DPHI]
+    inv_h = 1.0 / h
+    n_table = tables.shape[2]
     for _ in range(n_substeps):
-        mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy = _forces_trig(
-            y, vy, phi, vphi, cth, sth, c_hinge, p, tables
+        # spring torque M_k(varphi), as spring_torque_only, inlined on scalars
+        if code == 2:
+            mk = k_spring * phi
+        elif code == 1 and phi < 0.0:
+            mk = k_spring * phi
+        else:
+            mk = _TWO_OVER_PI * m0 * math.atan(f_sharp * phi)
+            if code != 0:
+                mk += k_spring * phi
+            elif phi > 0.0:
+                x = phi * inv_h
+                i = int(x)
+                if i >= n_table - 1:
+                    mk += tables[row, 0, n_table - 1] - m0
+                else:
+                    w_t = x - i
+                    d0 = tables[row, 0, i]
+                    mk += d0 - m0 + (tables[row, 0, i + 1] - d0) * w_t
+        mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy = _forces_scalar(
+            y, vy, phi, vphi, cth, sth, c_hinge, mk, ml, a, s, mt, m22, g, kgd, cgd, phi_end,
+            kend, cend,
         )
         # (M + dt C) v1 = M v + dt Q: damping implicit, everything else explicit
         a11 = mt + dt * c11
@@ -393,7 +440,7 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
             sth = sth * cd + cth * sd
             cth = c_new
         else:
-            th = p[P_TH0] + phi
+            th = th0 + phi
             cth = math.cos(th)
             sth = math.sin(th)
 
