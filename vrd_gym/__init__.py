@@ -2,22 +2,51 @@
 
 The physics core (``vrd_gym.params``, ``vrd_gym.physics``) reproduces the one-third lander model
 of Seriani, "A New Mechanism for Soft Landing in Robotic Space Exploration"; the simulation layer
-(``vrd_gym.simulation``) steps batches of landers.
+(``vrd_gym.simulation``) steps batches of landers; the environments (``vrd_gym.envs``) are
+registered with Gymnasium as ``vrd_gym/VRDLander-v0`` when this package is imported.
 """
+
+from typing import Any
+
+import gymnasium as _gym
 
 from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams
 from .simulation import DropResult, LanderBatch, SimulationError, simulate_batch, simulate_drop
 
 __version__ = "0.1.0"
 
+#: The Gymnasium id of the landing environment.
+ENV_ID = "vrd_gym/VRDLander-v0"
+
+# Registered lazily by entry-point strings, so that importing the package stays cheap.
+if ENV_ID not in _gym.registry:
+    _gym.register(
+        id=ENV_ID,
+        entry_point="vrd_gym.envs.lander:VRDLanderEnv",
+        vector_entry_point="vrd_gym.envs.vector:VRDLanderVectorEnv",
+        max_episode_steps=1500,  # = vrd_gym.envs._config.DEFAULT_MAX_EPISODE_STEPS
+    )
+
 __all__ = [
+    "ENV_ID",
     "GRAVITY_PRESETS",
     "SPRING_MODELS",
     "DropResult",
     "LanderBatch",
     "LanderParams",
     "SimulationError",
+    "VRDLanderEnv",
+    "VRDLanderVectorEnv",
     "__version__",
     "simulate_batch",
     "simulate_drop",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # The environment classes are imported on first use only.
+    if name in ("VRDLanderEnv", "VRDLanderVectorEnv"):
+        from . import envs
+
+        return getattr(envs, name)
+    raise AttributeError(f"module 'vrd_gym' has no attribute {name!r}")

@@ -1,0 +1,286 @@
+"""The validated settings shared by the single and the vector environment.
+
+:class:`EnvConfig` checks every constructor argument (a bad one raises ValueError naming it),
+builds the spaces, and fills the per-lander row of the compiled step (``_step.F_*``) for an
+episode's parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from ..params import SPRING_MODELS, LanderParams
+from ..physics import kernel as K
+from ..physics.metrics import DropMetrics, metrics_from_acc
+from ..simulation import DEFAULT_SIM_DT, LanderBatch
+from . import _step as S
+from .domain import Domain, DomainSpec
+
+__all__ = [
+    "DEFAULT_C_MAX",
+    "DEFAULT_C_MIN",
+    "DEFAULT_CTRL_DT",
+    "DEFAULT_MAX_EPISODE_STEPS",
+    "EnvConfig",
+]
+
+#: Control interval [s].
+DEFAULT_CTRL_DT = 1e-3
+#: Lowest commanded hinge damping [N m s/rad]: the damper fully open.
+DEFAULT_C_MIN = 0.0
+#: Highest commanded hinge damping [N m s/rad]; see VRDLanderEnv's docstring for the derivation.
+DEFAULT_C_MAX = 0.2
+#: Episode length limit in control steps (1.5 s at the default 1 ms): the deceleration, the
+#: rebound's flight and the secondary impact of a passive landing on Earth all fit.
+DEFAULT_MAX_EPISODE_STEPS = 1500
+#: Settled: the condition must hold this long [s] ...
+DEFAULT_SETTLE_TIME = 0.1
+#: ... with the kinetic energy below this fraction of the touchdown kinetic energy ...
+DEFAULT_SETTLE_ENERGY_FRACTION = 0.01
+#: ... and the foot at most this high above the undeformed ground [m].
+DEFAULT_SETTLE_CLEARANCE = 0.01
+#: Reward weights (see the Rewards section of VRDLanderEnv).
+DEFAULT_WEIGHTS = {"w_peak": 1.0, "w_rebound": 1.0, "w_bottom": 1.0, "w_crash": 10.0}
+
+#: Scales of the privileged parameter observations (observe_params=True).
+PARAM_OBS_SCALES: tuple[tuple[str, float], ...] = (
+    ("lander_mass_kg", 1.0),
+    ("gravity_m_s2", 9.81),
+    ("ground_stiffness_N_per_m", 4000.0),
+    ("ground_friction", 1.0),
+    ("touchdown_speed_m_s", 5.0),
+)
+assert len(PARAM_OBS_SCALES) == S.N_PARAM_OBS
+
+#: The metrics of the physics core, by name (DropMetrics' fields), in the last step's info.
+METRIC_NAMES: tuple[str, ...] = tuple(f.name for f in fields(DropMetrics))
+
+
+def _number(name: str, value: Any, *, low: float = -math.inf, low_open: bool = False,
+            high: float = math.inf) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name} must be a number; got {value!r}")
+    x = float(value)
+    ok = math.isfinite(x) and (x > low if low_open else x >= low) and x <= high
+    if not ok:
+        lo = "(" if low_open else "["
+        hi = "inf)" if math.isinf(high) else f"{high:g}]"
+        raise ValueError(f"{name} = {value!r} is outside its valid range {lo}{low:g}, {hi}")
+    return x
+
+
+def _spec(name: str, value: Any) -> Any:
+    """A value or (low, high) range argument, in the domain's form."""
+    if isinstance(value, list):
+        value = tuple(value)
+    if isinstance(value, tuple):
+        if len(value) != 2:
+            raise ValueError(f"{name} = {value!r} must be a number or a (low, high) range")
+        lo = _number(f"{name}[0]", value[0], low=0.0)
+        hi = _number(f"{name}[1]", value[1], low=0.0)
+        if lo > hi:
+            raise ValueError(f"{name} = {value!r}: low must not exceed high")
+        return (lo, hi)
+    return _number(name, value, low=0.0)
+
+
+class EnvConfig:
+    """Every setting of a VRD lander environment, validated."""
+
+    def __init__(
+        self,
+        *,
+        action_mode: str = "damping+ratchet",
+        spring: str | None = None,
+        damped: bool | None = None,
+        domain: DomainSpec = "nominal",
+        drop_height: float | tuple[float, float] | None = None,
+        touchdown_velocity: float | tuple[float, float] | None = None,
+        params: LanderParams | None = None,
+        c_min: float = DEFAULT_C_MIN,
+        c_max: float = DEFAULT_C_MAX,
+        ctrl_dt: float = DEFAULT_CTRL_DT,
+        sim_dt: float = DEFAULT_SIM_DT,
+        w_peak: float = DEFAULT_WEIGHTS["w_peak"],
+        w_rebound: float = DEFAULT_WEIGHTS["w_rebound"],
+        w_bottom: float = DEFAULT_WEIGHTS["w_bottom"],
+        w_crash: float = DEFAULT_WEIGHTS["w_crash"],
+        observe_params: bool = False,
+        sensor_noise: float | Sequence[float] = 0.0,
+        settle_time: float = DEFAULT_SETTLE_TIME,
+        settle_energy_fraction: float = DEFAULT_SETTLE_ENERGY_FRACTION,
+        settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
+        max_episode_steps: int | None = DEFAULT_MAX_EPISODE_STEPS,
+    ):
+        if action_mode not in S.ACTION_MODES:
+            raise ValueError(
+                f"action_mode = {action_mode!r} is not one of {', '.join(S.ACTION_MODES)}"
+            )
+        self.action_mode = action_mode
+        self.mode_code = S.ACTION_MODES[action_mode]
+
+        overrides: dict[str, Any] = {}
+        if spring is not None:
+            if spring not in SPRING_MODELS:
+                raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
+            overrides["spring_model"] = spring
+        if damped is not None:
+            if not isinstance(damped, (bool, np.bool_)):
+                raise ValueError(f"damped must be True or False; got {damped!r}")
+            overrides["damped"] = bool(damped)
+        if drop_height is not None and touchdown_velocity is not None:
+            raise ValueError("drop_height and touchdown_velocity are exclusive; give one of them")
+        if drop_height is not None:
+            overrides["drop_height_m"] = _spec("drop_height", drop_height)
+        if touchdown_velocity is not None:
+            overrides["touchdown_velocity_m_s"] = _spec("touchdown_velocity", touchdown_velocity)
+        if params is not None and not isinstance(params, LanderParams):
+            raise ValueError(f"params must be a LanderParams or None; got {params!r}")
+        self.domain = Domain(domain, params, overrides, where="domain")
+
+        self.c_min = _number("c_min", c_min, low=0.0)
+        self.c_max = _number("c_max", c_max, low=self.c_min, low_open=True)
+        self.sim_dt = _number("sim_dt", sim_dt, low=0.0, low_open=True, high=1e-2)
+        self.ctrl_dt = _number("ctrl_dt", ctrl_dt, low=0.0, low_open=True, high=1.0)
+        n_sub = round(self.ctrl_dt / self.sim_dt)
+        if n_sub < 1 or abs(n_sub * self.sim_dt - self.ctrl_dt) > 1e-9 * self.ctrl_dt:
+            raise ValueError(
+                f"ctrl_dt = {ctrl_dt!r} must be a whole multiple (at least 1) of "
+                f"sim_dt = {sim_dt!r}"
+            )
+        self.n_substeps = int(n_sub)
+        self.weights = {
+            "w_peak": _number("w_peak", w_peak),
+            "w_rebound": _number("w_rebound", w_rebound),
+            "w_bottom": _number("w_bottom", w_bottom),
+            "w_crash": _number("w_crash", w_crash),
+        }
+        if not isinstance(observe_params, (bool, np.bool_)):
+            raise ValueError(f"observe_params must be True or False; got {observe_params!r}")
+        self.observe_params = bool(observe_params)
+        noise = np.asarray(sensor_noise, dtype=np.float64)
+        if noise.ndim == 0:
+            noise = np.array([float(noise)] * 5 + [0.0] * (S.N_BASE_OBS - 5))
+        if noise.shape != (S.N_BASE_OBS,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
+            raise ValueError(
+                f"sensor_noise = {sensor_noise!r} must be a standard deviation >= 0 or "
+                f"{S.N_BASE_OBS} of them (one per sensor channel)"
+            )
+        self.sensor_noise: np.ndarray | None = noise if np.any(noise > 0) else None
+        self.settle_time = _number("settle_time", settle_time, low=0.0)
+        self.settle_energy_fraction = _number(
+            "settle_energy_fraction", settle_energy_fraction, low=0.0
+        )
+        self.settle_clearance = _number("settle_clearance", settle_clearance)
+        if max_episode_steps is not None:
+            if isinstance(max_episode_steps, (bool, np.bool_)) or not isinstance(
+                max_episode_steps, (int, np.integer)
+            ) or max_episode_steps < 1:
+                raise ValueError(
+                    f"max_episode_steps = {max_episode_steps!r} must be a positive integer or None"
+                )
+            max_episode_steps = int(max_episode_steps)
+        self.max_episode_steps = max_episode_steps
+        self.settle_steps = max(1, math.ceil(self.settle_time / self.ctrl_dt - 1e-9))
+
+        self.obs_dim = S.N_BASE_OBS + (S.N_PARAM_OBS if self.observe_params else 0)
+        b = S.OBS_BOUND
+        low = np.array([-b, -b, -b, -b, -b, 0, 0, 0, 0], dtype=np.float32)
+        high = np.array([b, b, b, b, b, 1, 1, b, b], dtype=np.float32)
+        if self.observe_params:
+            low = np.concatenate([low, np.zeros(S.N_PARAM_OBS, np.float32)])
+            high = np.concatenate([high, np.full(S.N_PARAM_OBS, b, np.float32)])
+        self.obs_low = low
+        self.obs_high = high
+
+    # ------------------------------------------------------------------------- spaces --
+    def action_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def observation_space(self) -> spaces.Box:
+        return spaces.Box(self.obs_low.copy(), self.obs_high.copy(), dtype=np.float32)
+
+    # ---------------------------------------------------------------------- episodes --
+    def fill_row(self, f: np.ndarray, p: LanderParams) -> None:
+        """Set lander row ``f`` (length ``N_F``) for a new episode with parameters ``p``."""
+        f[:] = 0.0
+        f[S.F_CMIN] = self.c_min
+        f[S.F_CMAX] = self.c_max
+        f[S.F_CPASSIVE] = p.effective_hinge_damping
+        f[S.F_BEST] = p.best_possible_deceleration_m_s2
+        f[S.F_STROKE] = p.available_stroke_m
+        f[S.F_WPEAK] = self.weights["w_peak"]
+        f[S.F_WREB] = self.weights["w_rebound"]
+        f[S.F_WBOT] = self.weights["w_bottom"]
+        f[S.F_WCRASH] = self.weights["w_crash"]
+        f[S.F_NSUB] = self.n_substeps
+        f[S.F_SIMDT] = self.sim_dt
+        f[S.F_CTRLDT] = self.ctrl_dt
+        f[S.F_MODE] = self.mode_code
+        f[S.F_G] = p.gravity_m_s2
+        f[S.F_S] = p.leg_length_m
+        f[S.F_TH0] = p.rest_angle_rad
+        f[S.F_PHI_END] = p.stroke_angle_rad
+        a = p.leg_com_distance_m
+        f[S.F_MT] = p.total_mass_per_leg_kg
+        f[S.F_MLA] = p.leg_mass_kg * a
+        f[S.F_J] = p.leg_mass_kg * a * a + p.leg_inertia_about_com_kgm2
+        ke0 = 0.5 * p.total_mass_per_leg_kg * p.touchdown_speed_m_s**2
+        f[S.F_KE_SETTLE] = self.settle_energy_fraction * ke0
+        f[S.F_CLEAR_SETTLE] = self.settle_clearance
+        f[S.F_STEPS_SETTLE] = self.settle_steps
+        f[S.F_MAX_STEPS] = self.max_episode_steps or 0
+        f[S.F_C_NOW] = self.c_min
+        if self.observe_params:
+            for k, (name, scale) in enumerate(PARAM_OBS_SCALES):
+                f[S.F_XPARAM + k] = min(max(getattr(p, name) / scale, 0.0), S.OBS_BOUND)
+
+    def add_noise(self, obs: np.ndarray, rng: np.random.Generator) -> None:
+        """Add the sensor noise to one observation in place (then saturate it at the bounds)."""
+        noise = self.sensor_noise
+        if noise is None:
+            return
+        draw = noise * rng.standard_normal(S.N_BASE_OBS)
+        base = obs[: S.N_BASE_OBS]
+        base += draw.astype(np.float32)
+        np.clip(base, self.obs_low[: S.N_BASE_OBS], self.obs_high[: S.N_BASE_OBS], out=base)
+
+    def episode_info(self, batch: LanderBatch, f: np.ndarray, i: int) -> dict[str, Any]:
+        """Every metric of lander ``i``'s episode (DropMetrics' names) plus the env's own.
+
+        The env's own keys: ``rebound_over_stroke`` (the rebound term of the return),
+        ``settled``, ``is_success`` (neither bottomed out nor crashed) and ``episode_return``
+        (minus the weighted metrics: what the rewards of the episode add up to).
+        """
+        row = f[i]
+        batch.damping[i] = row[S.F_CPASSIVE] + row[S.F_C_NOW]
+        one = slice(i, i + 1)
+        energy = np.zeros((1, 3))
+        K.energy_batch(batch.state[one], batch.param_rows[one], batch.tables.array,
+                       batch.damping[one], batch.sim_dt, energy)
+        m = metrics_from_acc(batch.params[i], batch.acc[i], batch.state0[i],
+                             float(batch.energy0[i]), float(energy.sum()))
+        info: dict[str, Any] = {name: getattr(m, name) for name in METRIC_NAMES}
+        p = batch.params[i]
+        info["rebound_over_stroke"] = m.rebound_height / p.available_stroke_m
+        info["settled"] = bool(row[S.F_SETTLED])
+        info["is_success"] = not (m.bottomed_out or m.crashed)
+        info["episode_return"] = -self.weighted_metrics(info)
+        return info
+
+    def weighted_metrics(self, info: Mapping[str, Any]) -> float:
+        """w_peak peak_over_best + w_rebound rebound / stroke + w_bottom bottomed_out
+        + w_crash crashed: minus the episode's return."""
+        w = self.weights
+        return (
+            w["w_peak"] * float(info["peak_over_best"])
+            + w["w_rebound"] * float(info["rebound_over_stroke"])
+            + w["w_bottom"] * float(info["bottomed_out"])
+            + w["w_crash"] * float(info["crashed"])
+        )

@@ -1,0 +1,292 @@
+"""The compiled control step shared by :class:`VRDLanderEnv` and :class:`VRDLanderVectorEnv`.
+
+One call advances one or many landers by one control interval: it maps the action onto the hinge
+damping and the ratchet, runs the physics kernel's substeps, and computes the observation, the
+reward increment and the termination flags, so that the Python side of ``step`` does almost
+nothing. The single and the vector environment run the same per-lander code (``_lander_step``),
+which is what makes them bitwise identical.
+
+Every per-lander constant and running quantity lives in one float64 row (``F_*`` columns below),
+so a call passes few arguments (numba's dispatch cost grows with their number).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numba as nb
+import numpy as np
+
+from ..physics import kernel as K
+
+__all__ = [
+    "ACTION_MODES",
+    "N_BASE_OBS",
+    "N_PARAM_OBS",
+    "N_F",
+    "OBS_BOUND",
+    "step_batch",
+    "reset_obs",
+    "step_one",
+]
+
+#: ``action_mode`` names and their codes in ``F_MODE``.
+ACTION_MODES: dict[str, int] = {"damping+ratchet": 0, "damping": 1, "ratchet": 2}
+
+# ----------------------------------------------------------------- the per-lander row --
+F_CMIN = 0  # lowest commanded damping [N m s/rad]
+F_CMAX = 1  # highest commanded damping [N m s/rad]
+F_CPASSIVE = 2  # passive hinge damping of the episode (LanderParams.effective_hinge_damping)
+F_BEST = 3  # best possible deceleration v^2 / (2 Y_available) [m/s^2]
+F_STROKE = 4  # available stroke [m]
+F_WPEAK = 5  # reward weights
+F_WREB = 6
+F_WBOT = 7
+F_WCRASH = 8
+F_NSUB = 9  # physics substeps per control step
+F_SIMDT = 10  # [s]
+F_CTRLDT = 11  # [s]
+F_MODE = 12  # ACTION_MODES code
+F_G = 13  # gravity [m/s^2]
+F_S = 14  # leg length [m]
+F_TH0 = 15  # rest angle of the leg [rad]
+F_PHI_END = 16  # deflection at full stroke [rad]
+F_MT = 17  # m/3 + m_l [kg]
+F_MLA = 18  # m_l a [kg m]
+F_J = 19  # m_l a^2 + I [kg m^2]
+F_KE_SETTLE = 20  # kinetic energy below which the lander may count as settled [J]
+F_CLEAR_SETTLE = 21  # foot height at or below which it may count as settled [m]
+F_STEPS_SETTLE = 22  # control steps the settle condition must hold
+F_MAX_STEPS = 23  # truncation after this many steps (0: never)
+F_P = 24  # running peak deceleration / best possible
+F_R = 25  # running rebound height / stroke
+F_B = 26  # bottomed out (0/1)
+F_C = 27  # crashed (0/1)
+F_SETTLE_COUNT = 28  # consecutive steps the settle condition has held
+F_C_NOW = 29  # hinge damping in force during the last step [N m s/rad]
+F_RATCHET_NOW = 30  # ratchet engaged during the last step (0/1)
+F_STEPS = 31  # control steps taken this episode
+F_REWARD = 32  # outputs of the last step
+F_TERM = 33
+F_TRUNC = 34
+F_SETTLED = 35
+F_STATUS = 36  # 0 fine, 1 the state went non-finite, 2 the action was not finite
+F_XPARAM = 37  # first of N_PARAM_OBS normalised episode parameters (observe_params)
+N_PARAM_OBS = 5
+N_F = F_XPARAM + N_PARAM_OBS
+
+# ------------------------------------------------------------------ the observation --
+N_BASE_OBS = 9
+#: Bound of the continuous observation components; values beyond it saturate (a sensor's range).
+OBS_BOUND = 10.0
+HEIGHT_SCALE_M = 0.25
+VELOCITY_SCALE_M_S = 5.0
+ACCEL_SCALE_M_S2 = 100.0
+RATE_SCALE_RAD_S = 50.0
+TIME_SCALE_S = 1.0
+
+_A_PEAK_DEC = K.A_PEAK_DEC
+_A_INVERTED = K.A_INVERTED
+_A_Y_INV = K.A_Y_INV
+_A_Y_MAX_POST = K.A_Y_MAX_POST
+_A_BOTTOMED = K.A_BOTTOMED
+_A_CRASHED = K.A_CRASHED
+_A_NONFINITE = K.A_NONFINITE
+_A_T = K.A_T
+_run_one = K._run_one
+
+
+def _kernel_fingerprint() -> int:
+    """A number that changes whenever the physics kernel's source does.
+
+    numba's cache checks only the source file of the cached function itself, not of the
+    functions it calls, so a cached control step would keep a stale copy of the kernel. The
+    fingerprint is captured in the closures below, and numba keys its cache on closure values.
+    """
+    try:
+        with open(K.__file__, "rb") as fh:
+            digest = hashlib.sha256(fh.read()).hexdigest()
+    except OSError:  # no readable source: fall back to the compiled kernel's identity
+        digest = hashlib.sha256(repr(K._run_one.py_func.__code__.co_code).encode()).hexdigest()
+    return int(digest[:15], 16)
+
+
+# The helpers are compiled only when an entry point below misses its cache (they are not cached
+# themselves: their cache would not notice a change of the kernel either).
+_inner = dict(nogil=True, error_model="numpy")
+_jit = dict(nogil=True, cache=True, error_model="numpy")
+
+
+@nb.njit(inline="always", **_inner)
+def _clip(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@nb.njit(inline="always", **_inner)
+def _write_obs(state, acc, f, i, accel, foot, obs, o):
+    """The normalised observation of lander ``i`` into row ``o`` of ``obs`` (see VRDLanderEnv).
+
+    Everything here indexes the 2-D arrays directly: taking row views would cost numba a
+    reference count update per view, several times the arithmetic.
+    """
+    b = OBS_BOUND
+    y = state[i, 0]
+    phi = state[i, 2]
+    obs[o, 0] = _clip(y / HEIGHT_SCALE_M, -b, b)
+    obs[o, 1] = _clip(state[i, 1] / VELOCITY_SCALE_M_S, -b, b)
+    obs[o, 2] = _clip(accel / ACCEL_SCALE_M_S2, -b, b)
+    obs[o, 3] = _clip(phi / f[i, F_PHI_END], -b, b)
+    obs[o, 4] = _clip(state[i, 3] / RATE_SCALE_RAD_S, -b, b)
+    obs[o, 5] = 1.0 if foot < 0.0 else 0.0
+    obs[o, 6] = f[i, F_RATCHET_NOW]
+    obs[o, 7] = _clip(f[i, F_C_NOW] / f[i, F_CMAX], 0.0, b)
+    obs[o, 8] = _clip(acc[i, _A_T] / TIME_SCALE_S, 0.0, b)
+    for k in range(obs.shape[1] - N_BASE_OBS):
+        obs[o, N_BASE_OBS + k] = f[i, F_XPARAM + k]
+
+
+@nb.njit(inline="always", **_inner)
+def _lander_step(state, acc, params, tables, f, i, a0, a1, obs, o):
+    """One control step of lander ``i``: outputs in ``f[i, F_REWARD:F_STATUS + 1]``, ``obs[o]``."""
+    if not (math.isfinite(a0) and math.isfinite(a1)):
+        f[i, F_STATUS] = 2.0
+        return
+    mode = int(f[i, F_MODE])
+    cmin = f[i, F_CMIN]
+    if mode == 2:  # ratchet only: the damper holds its lowest setting
+        c_cmd = cmin
+    else:
+        u = _clip(a0, -1.0, 1.0)
+        c_cmd = cmin + 0.5 * (u + 1.0) * (f[i, F_CMAX] - cmin)
+    ratchet = mode != 1 and a1 > 0.0
+    f[i, F_C_NOW] = c_cmd
+    f[i, F_RATCHET_NOW] = 1.0 if ratchet else 0.0
+    vy0 = state[i, 1]
+    _run_one(state[i], acc[i], params[i], tables, f[i, F_CPASSIVE] + c_cmd, ratchet,
+             int(f[i, F_NSUB]), f[i, F_SIMDT])
+    if acc[i, _A_NONFINITE] != 0.0:
+        f[i, F_STATUS] = 1.0
+        return
+    f[i, F_STATUS] = 0.0
+
+    # running quantities whose increments are the reward (the return telescopes to them)
+    peak = acc[i, _A_PEAK_DEC] / f[i, F_BEST]
+    reb = 0.0
+    if acc[i, _A_INVERTED] != 0.0:
+        reb = acc[i, _A_Y_MAX_POST] - acc[i, _A_Y_INV]
+        if reb < 0.0:
+            reb = 0.0
+    reb = reb / f[i, F_STROKE]
+    bot = acc[i, _A_BOTTOMED]
+    crash = acc[i, _A_CRASHED]
+    f[i, F_REWARD] = -(
+        f[i, F_WPEAK] * (peak - f[i, F_P])
+        + f[i, F_WREB] * (reb - f[i, F_R])
+        + f[i, F_WBOT] * (bot - f[i, F_B])
+        + f[i, F_WCRASH] * (crash - f[i, F_C])
+    )
+    f[i, F_P] = peak
+    f[i, F_R] = reb
+    f[i, F_B] = bot
+    f[i, F_C] = crash
+
+    # settled: after the inversion point, foot on (or just above) the ground and the
+    # lander's kinetic energy low, for F_STEPS_SETTLE consecutive control steps
+    vy = state[i, 1]
+    th = f[i, F_TH0] + state[i, 2]
+    foot = state[i, 0] + f[i, F_S] * math.sin(th)
+    calm = False
+    if acc[i, _A_INVERTED] != 0.0 and foot <= f[i, F_CLEAR_SETTLE]:
+        vphi = state[i, 3]
+        ke = 0.5 * (f[i, F_MT] * vy * vy + 2.0 * f[i, F_MLA] * math.cos(th) * vy * vphi
+                    + f[i, F_J] * vphi * vphi)
+        calm = ke <= f[i, F_KE_SETTLE]
+    if calm:
+        f[i, F_SETTLE_COUNT] += 1.0
+    else:
+        f[i, F_SETTLE_COUNT] = 0.0
+    settled = f[i, F_SETTLE_COUNT] >= f[i, F_STEPS_SETTLE]
+    f[i, F_STEPS] += 1.0
+    term = settled or crash != 0.0
+    f[i, F_SETTLED] = 1.0 if settled else 0.0
+    f[i, F_TERM] = 1.0 if term else 0.0
+    trunc = (not term) and f[i, F_MAX_STEPS] > 0.0 and f[i, F_STEPS] >= f[i, F_MAX_STEPS]
+    f[i, F_TRUNC] = 1.0 if trunc else 0.0
+    _write_obs(state, acc, f, i, (vy - vy0) / f[i, F_CTRLDT] + f[i, F_G], foot, obs, o)
+
+
+def _build(fingerprint: int):
+    """The cached entry points, keyed on the kernel's fingerprint (see _kernel_fingerprint)."""
+
+    @nb.njit(**_jit)
+    def step_one(state, acc, params, tables, f, action, obs):
+        """Lander 0 of the arrays; returns the reward (status and flags are in ``f[0]``)."""
+        if fingerprint == 0:  # never true: keeps the kernel's fingerprint in the cache key
+            return 0.0
+        _lander_step(state, acc, params, tables, f, 0, action[0], action[1],
+                     obs.reshape((1, obs.shape[0])), 0)
+        return f[0, F_REWARD]
+
+    @nb.njit(**_jit)
+    def step_batch_serial(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
+        if fingerprint == 0:
+            return
+        for i in range(state.shape[0]):
+            if skip[i]:
+                continue
+            _lander_step(state, acc, params, tables, f, i, actions[i, 0], actions[i, 1], obs, i)
+            rew[i] = f[i, F_REWARD]
+            term[i] = f[i, F_TERM] != 0.0
+            trunc[i] = f[i, F_TRUNC] != 0.0
+
+    @nb.njit(parallel=True, **_jit)
+    def step_batch_parallel(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
+        if fingerprint == 0:
+            return
+        for i in nb.prange(state.shape[0]):
+            if skip[i]:
+                continue
+            _lander_step(state, acc, params, tables, f, i, actions[i, 0], actions[i, 1], obs, i)
+            rew[i] = f[i, F_REWARD]
+            term[i] = f[i, F_TERM] != 0.0
+            trunc[i] = f[i, F_TRUNC] != 0.0
+
+    @nb.njit(**_jit)
+    def reset_obs(state, acc, f, index, obs):
+        """Lander ``index``'s observation at touchdown into the 1-D ``obs`` (the accelerometer
+        reads 0: free fall)."""
+        if fingerprint == 0:
+            return
+        foot = state[index, 0] + f[index, F_S] * math.sin(f[index, F_TH0] + state[index, 2])
+        _write_obs(state, acc, f, index, 0.0, foot, obs.reshape((1, obs.shape[0])), 0)
+
+    return step_one, step_batch_serial, step_batch_parallel, reset_obs
+
+
+step_one, _step_batch_serial, _step_batch_parallel, reset_obs = _build(
+    _kernel_fingerprint()
+)
+
+
+def step_batch(
+    state: np.ndarray,
+    acc: np.ndarray,
+    params: np.ndarray,
+    tables: np.ndarray,
+    f: np.ndarray,
+    actions: np.ndarray,
+    skip: np.ndarray,
+    obs: np.ndarray,
+    rew: np.ndarray,
+    term: np.ndarray,
+    trunc: np.ndarray,
+    parallel: bool,
+) -> None:
+    """One control step of every lander whose ``skip`` is False, in one compiled call.
+
+    The multi-threaded loop gives the same numbers as the serial one (each lander is computed
+    by the same code, independently of the others).
+    """
+    fn = _step_batch_parallel if parallel else _step_batch_serial
+    fn(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc)

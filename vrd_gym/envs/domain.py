@@ -1,0 +1,266 @@
+"""Domains of landing conditions: which :class:`~vrd_gym.params.LanderParams` an episode gets.
+
+A domain maps parameter names (the fields of :class:`~vrd_gym.params.LanderParams`) to
+
+* a value: the parameter is fixed (gravity also takes a preset name of
+  :data:`~vrd_gym.params.GRAVITY_PRESETS`, e.g. ``"mars"``),
+* a ``(low, high)`` pair (a tuple, or a list of two as YAML and JSON give it): drawn uniformly
+  from the closed range at every reset,
+* ``{"choices": [...]}``: one of the values, drawn uniformly at every reset.
+
+The named domains are ``"nominal"`` (Table 2 of the paper, nothing drawn), ``"table5"`` (the
+paper's Table 5 ranges of chassis mass, gravity, ground stiffness and ground friction) and
+``"bodies"`` (gravity drawn among the presets). Every draw uses the generator the environment
+passes in (its ``np_random``), in a fixed order (the order of the LanderParams fields), so a
+seeded environment always sees the same sequence of landings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any, Union
+
+import numpy as np
+
+from ..params import GRAVITY_PRESETS, LanderParams, resolve_gravity
+
+__all__ = [
+    "BODIES",
+    "DOMAINS",
+    "TABLE5_RANGES",
+    "Domain",
+    "DomainSpec",
+]
+
+#: The paper's Table 5: ranges of the parameters varied in its sensitivity study.
+TABLE5_RANGES: dict[str, tuple[float, float]] = {
+    "lander_mass_kg": (0.47, 1.88),
+    "gravity_m_s2": (0.98, 11.77),
+    "ground_stiffness_N_per_m": (2000.0, 8000.0),
+    "ground_friction": (0.0, 0.6),
+}
+
+#: The gravity presets the ``"bodies"`` domain draws from (one at random each episode).
+BODIES: tuple[str, ...] = tuple(GRAVITY_PRESETS)
+
+#: Named domains: parameter -> value, (low, high) range or {"choices": [...]}.
+DOMAINS: dict[str, dict[str, Any]] = {
+    "nominal": {},
+    "table5": dict(TABLE5_RANGES),
+    "bodies": {"gravity_m_s2": {"choices": list(BODIES)}},
+}
+
+#: What a domain argument may be: a name of :data:`DOMAINS` or a mapping of parameters.
+DomainSpec = Union[str, Mapping[str, Any]]
+
+_FIELD_ORDER: tuple[str, ...] = tuple(f.name for f in fields(LanderParams))
+_STRING_FIELDS = {"spring_model"}
+_BOOL_FIELDS = {"damped"}
+
+
+class _Entry:
+    """One parameter of a domain: fixed, a uniform range, or uniform choices."""
+
+    __slots__ = ("name", "kind", "value", "low", "high", "choices")
+
+    def __init__(self, name: str, spec: Any, where: str):
+        self.name = name
+        self.value: Any = None
+        self.low = self.high = math.nan
+        self.choices: tuple[Any, ...] = ()
+        if isinstance(spec, (tuple, list)):
+            if len(spec) != 2:
+                raise ValueError(
+                    f"{where}[{name!r}] = {spec!r}: a range is a (low, high) pair; for a choice "
+                    "among values give {'choices': [...]}"
+                )
+            low, high = (_convert(name, v, where) for v in spec)
+            if not (isinstance(low, float) and isinstance(high, float)):
+                raise ValueError(f"{where}[{name!r}] = {spec!r}: a range needs two numbers")
+            if not low <= high:
+                raise ValueError(f"{where}[{name!r}] = {spec!r}: low must not exceed high")
+            self.kind = "range"
+            self.low, self.high = low, high
+        elif isinstance(spec, Mapping):
+            choices = spec.get("choices")
+            if set(spec) != {"choices"} or not isinstance(choices, (list, tuple)) or not choices:
+                raise ValueError(
+                    f"{where}[{name!r}] = {spec!r}: a choice is {{'choices': [v1, v2, ...]}}"
+                )
+            self.kind = "choice"
+            self.choices = tuple(_convert(name, v, where) for v in choices)
+        else:
+            self.kind = "fixed"
+            self.value = _convert(name, spec, where)
+
+    def extremes(self) -> tuple[Any, ...]:
+        """The values whose validity must be checked up front."""
+        if self.kind == "range":
+            return (self.low, self.high)
+        if self.kind == "choice":
+            return self.choices
+        return (self.value,)
+
+    def draw(self, rng: np.random.Generator) -> Any:
+        if self.kind == "range":
+            return float(rng.uniform(self.low, self.high))
+        if self.kind == "choice":
+            return self.choices[int(rng.integers(len(self.choices)))]
+        return self.value
+
+
+def _convert(name: str, value: Any, where: str) -> Any:
+    if name in _STRING_FIELDS:
+        return value
+    if name in _BOOL_FIELDS:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{where}[{name!r}] = {value!r} must be True or False")
+        return bool(value)
+    if value is None:
+        return None
+    if name == "gravity_m_s2":
+        try:
+            return resolve_gravity(value)
+        except ValueError as exc:
+            raise ValueError(f"{where}[{name!r}]: {exc}") from None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{where}[{name!r}] = {value!r} must be a number")
+    return float(value)
+
+
+def _parse(spec: Mapping[str, Any], where: str) -> dict[str, _Entry]:
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"{where} must be a mapping of LanderParams fields; got {spec!r}")
+    unknown = [k for k in spec if k not in _FIELD_ORDER]
+    if unknown:
+        raise ValueError(
+            f"{where} has unknown parameter(s) {', '.join(map(repr, unknown))}; valid names are "
+            f"the fields of LanderParams: {', '.join(_FIELD_ORDER)}"
+        )
+    if "drop_height_m" in spec and "touchdown_velocity_m_s" in spec:
+        if spec["touchdown_velocity_m_s"] is not None:
+            raise ValueError(
+                f"{where} sets both drop_height_m and touchdown_velocity_m_s; give one of them"
+            )
+    entries = {name: _Entry(name, spec[name], where) for name in _FIELD_ORDER if name in spec}
+    return entries
+
+
+class Domain:
+    """A validated domain over a base :class:`LanderParams` (see the module docstring).
+
+    ``spec`` is a name of :data:`DOMAINS` or a mapping; ``overrides`` (a mapping of the same
+    form, e.g. from the environment's ``spring``, ``damped``, ``drop_height`` arguments) is
+    applied on top of it. Every value, and both ends of every range, is checked against
+    LanderParams' own validation when the domain is built, so that a bad domain fails at once
+    with a ValueError naming the argument, never in the middle of training.
+    """
+
+    def __init__(
+        self,
+        spec: DomainSpec = "nominal",
+        base: LanderParams | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        where: str = "domain",
+    ):
+        if isinstance(spec, str):
+            if spec not in DOMAINS:
+                raise ValueError(
+                    f"{where} = {spec!r} is not a named domain; valid: {', '.join(DOMAINS)} "
+                    "or a mapping of LanderParams fields to values, (low, high) ranges or lists"
+                )
+            self.name = spec
+            spec = DOMAINS[spec]
+        else:
+            self.name = "custom"
+        self.base = LanderParams() if base is None else base
+        if not isinstance(self.base, LanderParams):
+            raise ValueError(f"params must be a LanderParams; got {type(self.base).__name__}")
+        entries = _parse(spec, where)
+        if overrides:
+            extra = _parse(overrides, where)
+            if "drop_height_m" in extra:
+                entries.pop("touchdown_velocity_m_s", None)
+            if "touchdown_velocity_m_s" in extra:
+                entries.pop("drop_height_m", None)
+            entries.update(extra)
+        self.entries: dict[str, _Entry] = {n: entries[n] for n in _FIELD_ORDER if n in entries}
+        self._check(where)
+
+    def _check(self, where: str) -> None:
+        fixed = {n: e.value for n, e in self.entries.items() if e.kind == "fixed"}
+        self._fixed_base = self._make(self.base, fixed, where)
+        for name, entry in self.entries.items():
+            if entry.kind == "fixed":
+                continue
+            for value in entry.extremes():
+                self._make(self._fixed_base, {name: value}, f"{where}[{name!r}]")
+
+    @staticmethod
+    def _make(base: LanderParams, changes: dict[str, Any], where: str) -> LanderParams:
+        if "drop_height_m" in changes and "touchdown_velocity_m_s" not in changes:
+            changes = {**changes, "touchdown_velocity_m_s": None}
+        try:
+            return base.replace(**changes)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+
+    @property
+    def random_parameters(self) -> tuple[str, ...]:
+        """The parameters drawn at every reset."""
+        return tuple(n for n, e in self.entries.items() if e.kind != "fixed")
+
+    @property
+    def fixed_params(self) -> LanderParams:
+        """The base parameters with every fixed entry applied."""
+        return self._fixed_base
+
+    def sample(
+        self, rng: np.random.Generator, options: Mapping[str, Any] | None = None
+    ) -> LanderParams:
+        """Draw one episode's parameters; ``options`` (reset options) fix or redraw some.
+
+        ``options`` may hold ``"params"`` (a complete LanderParams to start from instead of the
+        domain) and any LanderParams field with a value, range or list as in a domain. The
+        domain's own draws are always made, so the generator advances the same way with or
+        without options.
+        """
+        changes: dict[str, Any] = {}
+        for name, entry in self.entries.items():
+            if entry.kind != "fixed":
+                changes[name] = entry.draw(rng)
+        base = self._fixed_base
+        if options:
+            opts = dict(options)
+            given = opts.pop("params", None)
+            if given is not None:
+                if not isinstance(given, LanderParams):
+                    raise ValueError(
+                        f"options['params'] must be a LanderParams; got {type(given).__name__}"
+                    )
+                base = given
+                changes = {}
+            if opts:
+                for name, entry in _parse(opts, "options").items():
+                    changes[name] = entry.draw(rng)
+                    if name == "drop_height_m":
+                        changes.pop("touchdown_velocity_m_s", None)
+                    elif name == "touchdown_velocity_m_s":
+                        changes.pop("drop_height_m", None)
+        if not changes:
+            return base
+        where = "options" if options else "domain"
+        return self._make(base, changes, where)
+
+    def __repr__(self) -> str:
+        parts = []
+        for name, e in self.entries.items():
+            if e.kind == "range":
+                parts.append(f"{name}=({e.low:g}, {e.high:g})")
+            elif e.kind == "choice":
+                parts.append(f"{name}={list(e.choices)!r}")
+            else:
+                parts.append(f"{name}={e.value!r}")
+        return f"Domain({self.name}: {', '.join(parts) or 'Table 2'})"

@@ -1,0 +1,327 @@
+"""The native vector environment: N landers stepped by one compiled call per step."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import logger
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..params import LanderParams
+from ..physics import kernel as K
+from ..simulation import DEFAULT_SIM_DT, LanderBatch, SimulationError
+from . import _step as S
+from ._config import (
+    DEFAULT_C_MAX,
+    DEFAULT_C_MIN,
+    DEFAULT_CTRL_DT,
+    DEFAULT_MAX_EPISODE_STEPS,
+    DEFAULT_SETTLE_CLEARANCE,
+    DEFAULT_SETTLE_ENERGY_FRACTION,
+    DEFAULT_SETTLE_TIME,
+    DEFAULT_WEIGHTS,
+    EnvConfig,
+)
+from .domain import DomainSpec
+from .render import LanderRenderer
+
+__all__ = ["VRDLanderVectorEnv"]
+
+#: From this many landers on, ``parallel=None`` uses numba's multi-threaded loop, when numba has
+#: at least PARALLEL_MIN_THREADS threads: with fewer, a machine shared with other work loses more
+#: to threads waiting on each other than it gains.
+PARALLEL_MIN_ENVS = 256
+PARALLEL_MIN_THREADS = 4
+
+
+class VRDLanderVectorEnv(VectorEnv):
+    """``num_envs`` independent :class:`~vrd_gym.envs.lander.VRDLanderEnv` landings at once.
+
+    Every step advances all sub-environments in one compiled call. Each sub-environment has its
+    own random generator, seeded ``seed + i`` by ``reset(seed=seed)`` (or from a list of
+    seeds), from which it draws its own domain parameters and sensor noise exactly as a single
+    environment does: the vector environment is bitwise identical to ``num_envs`` single
+    environments reset with those seeds (observations, rewards, flags and infos).
+
+    Autoreset is ``AutoresetMode.NEXT_STEP`` (declared in ``metadata["autoreset_mode"]``): the
+    step after a sub-environment terminates or truncates resets it, ignores its action, and
+    returns its first observation with reward 0 and both flags False. ``autoreset_mode=
+    AutoresetMode.SAME_STEP`` resets in the same step instead and puts the final observation
+    and info in ``info["final_obs"]`` and ``info["final_info"]``, as Gymnasium's
+    ``SyncVectorEnv`` does. Truncation at ``max_episode_steps`` (1500 by default, the
+    registered limit) is done here, not by a wrapper.
+
+    ``info`` is Gymnasium's vector form: for every key of a finishing sub-environment's
+    ``info`` (the episode's metrics, see ``VRDLanderEnv``), an array over the sub-environments
+    and a boolean mask ``"_key"``; steps where none finishes return an empty dict.
+
+    All other arguments are those of ``VRDLanderEnv``. ``parallel`` chooses numba's
+    multi-threaded loop (True), the serial one (False) or decides from the batch size (None);
+    the results are the same (None: threads from 256 landers on, with at least 4 numba threads).
+    ``reset(options=...)`` applies the options to every
+    sub-environment's next episode (and takes ``"reset_mask"`` to reset only some, in the
+    same-step mode).
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 50,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        max_episode_steps: int | None = DEFAULT_MAX_EPISODE_STEPS,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        parallel: bool | None = None,
+        action_mode: str = "damping+ratchet",
+        spring: str | None = None,
+        damped: bool | None = None,
+        domain: DomainSpec = "nominal",
+        drop_height: float | tuple[float, float] | None = None,
+        touchdown_velocity: float | tuple[float, float] | None = None,
+        params: LanderParams | None = None,
+        c_min: float = DEFAULT_C_MIN,
+        c_max: float = DEFAULT_C_MAX,
+        ctrl_dt: float = DEFAULT_CTRL_DT,
+        sim_dt: float = DEFAULT_SIM_DT,
+        w_peak: float = DEFAULT_WEIGHTS["w_peak"],
+        w_rebound: float = DEFAULT_WEIGHTS["w_rebound"],
+        w_bottom: float = DEFAULT_WEIGHTS["w_bottom"],
+        w_crash: float = DEFAULT_WEIGHTS["w_crash"],
+        observe_params: bool = False,
+        sensor_noise: float | Sequence[float] = 0.0,
+        settle_time: float = DEFAULT_SETTLE_TIME,
+        settle_energy_fraction: float = DEFAULT_SETTLE_ENERGY_FRACTION,
+        settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
+    ):
+        if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, (int, np.integer)) \
+                or num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r} must be a positive integer")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} is not one of rgb_array or None")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(
+                f"autoreset_mode = {autoreset_mode!r} must be AutoresetMode.NEXT_STEP or "
+                "AutoresetMode.SAME_STEP"
+            ) from None
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(
+                f"autoreset_mode = {autoreset_mode!r} must be AutoresetMode.NEXT_STEP or "
+                "AutoresetMode.SAME_STEP"
+            )
+        if parallel is not None and not isinstance(parallel, (bool, np.bool_)):
+            raise ValueError(f"parallel must be True, False or None; got {parallel!r}")
+        self.config = EnvConfig(
+            action_mode=action_mode, spring=spring, damped=damped, domain=domain,
+            drop_height=drop_height, touchdown_velocity=touchdown_velocity, params=params,
+            c_min=c_min, c_max=c_max, ctrl_dt=ctrl_dt, sim_dt=sim_dt, w_peak=w_peak,
+            w_rebound=w_rebound, w_bottom=w_bottom, w_crash=w_crash,
+            observe_params=observe_params, sensor_noise=sensor_noise, settle_time=settle_time,
+            settle_energy_fraction=settle_energy_fraction, settle_clearance=settle_clearance,
+            max_episode_steps=max_episode_steps,
+        )
+        cfg = self.config
+        n = int(num_envs)
+        self.num_envs = n
+        self.max_episode_steps = cfg.max_episode_steps
+        self.render_mode = render_mode
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        if parallel is None:
+            import numba
+
+            parallel = n >= PARALLEL_MIN_ENVS and numba.get_num_threads() >= PARALLEL_MIN_THREADS
+        self.parallel = bool(parallel)
+        self.single_action_space = cfg.action_space()
+        self.action_space = batch_space(self.single_action_space, n)
+        self.single_observation_space = cfg.observation_space()
+        self.observation_space = batch_space(self.single_observation_space, n)
+
+        base = cfg.domain.fixed_params
+        self.params: list[LanderParams] = [base] * n
+        self._batch = LanderBatch([base] * n, cfg.sim_dt)
+        self._f = np.zeros((n, S.N_F))
+        for i in range(n):
+            cfg.fill_row(self._f[i], base)
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._autoreset = np.zeros(n, dtype=np.bool_)
+        self._never = np.zeros(n, dtype=np.bool_)
+        self._noise = cfg.sensor_noise
+        self._reset_done = False
+        self._last_obs = np.zeros((n, cfg.obs_dim), np.float32)
+        self._renderer: LanderRenderer | None = None
+        self._view_height = np.ones(n)
+
+    # --------------------------------------------------------------------------- API --
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            super().reset(seed=int(seed))
+            seeds: list[int | None] = [int(seed) + i for i in range(n)]
+        elif seed is None:
+            super().reset(seed=None)
+            seeds = [None] * n
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(
+                    f"seed must be an int, None or {n} seeds (one per sub-environment); "
+                    f"got {len(seeds)}"
+                )
+        options = dict(options) if options else {}
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(n, dtype=np.bool_)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
+        obs = np.empty((n, self.config.obs_dim), np.float32)
+        if not self._reset_done:
+            mask = np.ones(n, dtype=np.bool_)
+        for i in range(n):
+            if not mask[i]:  # not reset: its latest observation
+                obs[i] = self._last_obs[i]
+                continue
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
+            self._reset_one(i, obs[i], options)
+        self._autoreset[mask] = False
+        self._reset_done = True
+        self._last_obs = obs
+        return obs, {}
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._reset_done:
+            raise RuntimeError("call reset() before step()")
+        n = self.num_envs
+        a = actions
+        if type(a) is not np.ndarray or a.shape != (n, 2) or a.dtype not in (
+            np.float32, np.float64
+        ) or not a.flags.c_contiguous:
+            a = self._coerce_actions(actions)
+        b = self._batch
+        cfg = self.config
+        obs = np.empty((n, cfg.obs_dim), np.float32)
+        rew = np.zeros(n, np.float64)
+        term = np.zeros(n, np.bool_)
+        trunc = np.zeros(n, np.bool_)
+        same_step = self.autoreset_mode is AutoresetMode.SAME_STEP
+        skip = self._never if same_step else self._autoreset
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1) & ~skip)
+            if bad.size:
+                raise ValueError(f"actions of sub-environment(s) {bad.tolist()} are not finite")
+        for i in np.flatnonzero(skip) if not same_step else ():
+            self._reset_one(int(i), obs[i], None)
+        S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a, skip, obs, rew,
+                     term, trunc, self.parallel)
+        if self._f[:, S.F_STATUS].any():
+            self._batch.check_finite()
+            raise SimulationError("a lander's state stopped being finite")
+        if self._noise is not None:
+            for i in range(n):
+                if not skip[i]:
+                    cfg.add_noise(obs[i], self._rngs[i])
+        infos: dict[str, Any] = {}
+        done = term | trunc
+        if done.any():
+            for i in np.flatnonzero(done):
+                i = int(i)
+                info = cfg.episode_info(b, self._f, i)
+                if same_step:
+                    infos = self._add_info(infos, {"final_obs": obs[i].copy(), "final_info": info},
+                                           i)
+                    self._reset_one(i, obs[i], None)
+                else:
+                    infos = self._add_info(infos, info, i)
+        self._autoreset = done if not same_step else self._never
+        self._last_obs = obs
+        return obs, rew, term, trunc, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            logger.warn(
+                "You are calling render method without specifying any render mode. You can "
+                "specify the render_mode at initialization, e.g. gym.make_vec("
+                '"vrd_gym/VRDLander-v0", num_envs=2, render_mode="rgb_array")'
+            )
+            return None
+        if self._renderer is None:
+            self._renderer = LanderRenderer()
+        return tuple(self._frame(i) for i in range(self.num_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._renderer = None
+
+    # ---------------------------------------------------------------------- extras --
+    def episode_info(self, index: int) -> dict[str, Any]:
+        """Every metric of sub-environment ``index``'s episode so far."""
+        return self.config.episode_info(self._batch, self._f, int(index))
+
+    @property
+    def state(self) -> np.ndarray:
+        """The physical states, (num_envs, 4): y [m], y' [m/s], varphi [rad], varphi' [rad/s]."""
+        return self._batch.state.copy()
+
+    # ---------------------------------------------------------------------- helpers --
+    def _reset_one(self, i: int, obs_row: np.ndarray, options: dict[str, Any] | None) -> None:
+        rng = self._rngs[i]
+        if rng is None:
+            rng = self._rngs[i] = seeding.np_random(None)[0]
+        cfg = self.config
+        p = cfg.domain.sample(rng, options)
+        self.params[i] = p
+        self._batch.reset_one(i, p)
+        cfg.fill_row(self._f[i], p)
+        S.reset_obs(self._batch.state, self._batch.acc, self._f, i, obs_row)
+        if self._noise is not None:
+            cfg.add_noise(obs_row, rng)
+        y_td = float(self._batch.state0[i, 0])
+        self._view_height[i] = min(max(y_td + min(p.effective_drop_height_m, 1.0) + 0.15, 0.45),
+                                   1.4)
+
+    def _coerce_actions(self, actions: Any) -> np.ndarray:
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be numbers of shape ({self.num_envs}, 2)") from None
+        if a.size != 2 * self.num_envs:
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2); got {a.shape}")
+        return np.ascontiguousarray(a.reshape(self.num_envs, 2))
+
+    def _frame(self, i: int) -> np.ndarray:
+        assert self._renderer is not None
+        st = self._batch.state[i]
+        acc = self._batch.acc[i]
+        row = self._f[i]
+        limit = self.config.max_episode_steps or 10_000
+        return self._renderer.draw(
+            self.params[i],
+            float(st[0]),
+            float(st[2]),
+            ground_force=float(acc[K.A_FN]),
+            peak_ground_force=max(float(acc[K.A_PEAK_FN]), 0.0),
+            damping_fraction=float((row[S.F_C_NOW] - row[S.F_CMIN])
+                                   / (row[S.F_CMAX] - row[S.F_CMIN])),
+            ratchet=bool(row[S.F_RATCHET_NOW]),
+            time_fraction=float(acc[K.A_T] / (limit * self.config.ctrl_dt)),
+            view_height_m=float(self._view_height[i]),
+        )

@@ -1,0 +1,130 @@
+"""stable-baselines3 on the batched lander: :func:`make_vec_env`.
+
+``make_vec_env(n_envs)`` returns a stable-baselines3 ``VecEnv`` whose ``n_envs`` landers are
+stepped by one compiled call per step (a :class:`~vrd_gym.envs.vector.VRDLanderVectorEnv` in
+same-step autoreset mode underneath), with stable-baselines3's conventions: ``step`` returns
+``(obs, rewards, dones, infos)``, a finished sub-environment is reset in the same step and its
+last observation is ``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]``
+tells a time limit from a real end, and the episode's metrics are in ``infos[i]`` as well.
+
+stable-baselines3 (and so torch) is imported only when :func:`make_vec_env` is called::
+
+    from stable_baselines3 import PPO
+    from vrd_gym.sb3 import make_vec_env
+
+    venv = make_vec_env(8, seed=0, domain="table5")
+    PPO("MlpPolicy", venv).learn(100_000)
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+
+__all__ = ["make_vec_env"]
+
+
+@functools.lru_cache(maxsize=1)
+def _adapter_class() -> type:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+    from .envs.vector import VRDLanderVectorEnv
+
+    class VRDLanderSB3VecEnv(VecEnv):
+        """A stable-baselines3 ``VecEnv`` over one :class:`VRDLanderVectorEnv`."""
+
+        def __init__(self, n_envs: int, **env_kwargs: Any):
+            env_kwargs.pop("autoreset_mode", None)
+            self.venv = VRDLanderVectorEnv(
+                n_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs
+            )
+            self.render_mode = self.venv.render_mode
+            super().__init__(
+                n_envs, self.venv.single_observation_space, self.venv.single_action_space
+            )
+            self._actions: np.ndarray | None = None
+
+        # -------------------------------------------------------------- VecEnv API --
+        def reset(self) -> np.ndarray:
+            seeds = self._seeds
+            seed: Any = None if all(s is None for s in seeds) else list(seeds)
+            options = self._options[0] if self._options and self._options[0] else None
+            obs, _ = self.venv.reset(seed=seed, options=options)
+            self._reset_seeds()
+            self._reset_options()
+            self.reset_infos = [{} for _ in range(self.num_envs)]
+            return obs
+
+        def step_async(self, actions: np.ndarray) -> None:
+            self._actions = actions
+
+        def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+            obs, rew, term, trunc, info = self.venv.step(self._actions)
+            dones = term | trunc
+            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            if dones.any():
+                final_obs = info["final_obs"]
+                final_info = info["final_info"]
+                for i in np.flatnonzero(dones):
+                    i = int(i)
+                    d = {k: v[i] for k, v in final_info.items() if not k.startswith("_")}
+                    d["terminal_observation"] = final_obs[i]
+                    d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                    infos[i] = d
+            return obs, rew.astype(np.float32), dones, infos
+
+        def close(self) -> None:
+            self.venv.close()
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            value = getattr(self.venv, attr_name)
+            if attr_name == "params":
+                return [value[i] for i in self._get_indices(indices)]
+            return [value for _ in self._get_indices(indices)]
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self.venv, attr_name, value)
+
+        def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
+                       **method_kwargs: Any) -> list[Any]:
+            if method_name == "episode_info":
+                return [self.venv.episode_info(i) for i in self._get_indices(indices)]
+            method = getattr(self.venv, method_name)
+            return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            return [False for _ in self._get_indices(indices)]
+
+        def get_images(self) -> Sequence[np.ndarray | None]:
+            frames = self.venv.render()
+            return list(frames) if frames is not None else [None] * self.num_envs
+
+        def _get_indices(self, indices: Any) -> Iterable[int]:
+            if indices is None:
+                return range(self.num_envs)
+            if isinstance(indices, int):
+                return [indices]
+            return indices
+
+    return VRDLanderSB3VecEnv
+
+
+def make_vec_env(n_envs: int, seed: int | None = None, **env_kwargs: Any) -> Any:
+    """A stable-baselines3 ``VecEnv`` of ``n_envs`` landers on the batched kernel.
+
+    ``seed`` seeds sub-environment ``i`` with ``seed + i`` at the first reset (as
+    stable-baselines3's own ``make_vec_env`` does); ``env_kwargs`` are the arguments of
+    :class:`~vrd_gym.envs.lander.VRDLanderEnv` (and ``max_episode_steps``, ``parallel`` of the
+    vector environment). The result is wrapped in ``VecMonitor``, so that training logs the
+    episode returns and lengths.
+    """
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    venv = _adapter_class()(n_envs, **env_kwargs)
+    if seed is not None:
+        venv.seed(seed)
+    return VecMonitor(venv)
