@@ -1,4 +1,8 @@
-"""The ``vrd-gym`` command line: ``vrd-gym simulate`` runs one drop and summarises it."""
+"""The ``vrd-gym`` command line.
+
+``vrd-gym simulate`` runs one drop and summarises it; ``vrd-gym evaluate`` runs policies on the
+evaluation benchmark (:mod:`vrd_gym.evaluation`).
+"""
 
 from __future__ import annotations
 
@@ -205,14 +209,38 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_evaluate(sub) -> None:
+    from .evaluation import add_arguments  # noqa: PLC0415
+
+    p = sub.add_parser(
+        "evaluate",
+        help="run policies on the evaluation benchmark and print its tables",
+        description="Run passive baselines, heuristic controllers and trained agents on the "
+                    "fixed, seeded scenario suite; print one table per scenario group.",
+    )
+    add_arguments(p)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from .evaluation import run_from_args  # noqa: PLC0415
+
+    try:
+        return run_from_args(args)
+    except ValueError as exc:
+        raise _OptionError(str(exc)) from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _Parser(prog="vrd-gym", description="Soft landing with Variable Radius Drum legs.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_simulate(sub)
+    _add_evaluate(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "evaluate":
+            return _evaluate(args)
     except _OptionError as exc:
         print(f"vrd-gym {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,472 @@
+"""Train a stable-baselines3 agent (PPO or SAC) on the VRD lander.
+
+    python -m agents.train --algo ppo
+    python -m agents.train --algo sac --timesteps 200000 --seed 3
+    python -m agents.train --algo ppo --env-kwargs domain:nominal drop_height:0.5 --out runs/mine
+
+The hyperparameters come from ``agents/hyperparams/{algo}.yml`` (or ``--config FILE``), in the
+format rl-zoo3 reads: one entry per environment id with ``n_envs``, ``n_timesteps``, ``policy``,
+``normalize``, ``env_kwargs``, ``policy_kwargs`` and the algorithm's keyword arguments
+(``lin_<value>`` for a linear schedule) and ``env_wrapper``, of which the batched trainer
+understands rl-zoo3's ``rl_zoo3.wrappers.FrameSkip`` (the agent decides every ``skip`` control
+steps and the action is held in between: :class:`ActionRepeat`). The landers run on the batched
+stable-baselines3 adapter (:func:`vrd_gym.sb3.make_vec_env`, every lander stepped by one
+compiled call), behind ``VecNormalize`` when ``normalize`` asks for it. ``n_timesteps`` counts
+the agent's decisions (with a frame skip of k, k control steps each), as in rl-zoo3.
+
+During training: the progress bar, TensorBoard logs (``--log-dir``, default ``runs/``), a
+periodic evaluation on a fixed, seeded set of landings of the training domain that logs the
+paper's metrics (``eval/return_mean``, ``eval/peak_over_best_mean``, ``eval/eta_E_eff_mean``,
+``eval/rebound_height_mean``, ``eval/bottom_out_rate``, ``eval/settle_time_mean``, ...) and
+writes them to ``evaluations.csv``, and checkpoints (model and normalisation statistics). At the
+end the model is saved to ``--out`` as ``model.zip`` with ``vecnormalize.pkl``, a ``run.json``
+(the exact command, seed, timesteps, wall time, hyperparameters, versions) and the learning
+curve ``learning_curve.png``; ``vrd-gym evaluate --policies DIR`` evaluates it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import csv
+import json
+import platform
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from vrd_gym import ENV_ID
+
+HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
+ALGOS = ("ppo", "sac")
+#: The evaluation during training uses seeds from here on, apart from the benchmark's.
+EVAL_SEED = 900_000
+
+
+# ------------------------------------------------------------------- hyperparameters --
+def load_hyperparams(path: str | Path, env_id: str = ENV_ID) -> dict[str, Any]:
+    """The entry for ``env_id`` of an rl-zoo3-format YAML file (a copy)."""
+    with open(path) as fh:
+        data = yaml.safe_load(fh)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping of environment ids to hyperparameters")
+    if env_id in data:
+        entry = data[env_id]
+    elif "default" in data:
+        entry = data["default"]
+    else:
+        raise ValueError(f"{path}: no hyperparameters for {env_id!r} (and no 'default' entry)")
+    return dict(entry)
+
+
+def _schedule(value: Any) -> Any:
+    """rl-zoo3's ``lin_<initial>`` strings become a linear schedule to 0."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        initial = float(value[4:])
+        return lambda progress_remaining: progress_remaining * initial
+    if isinstance(value, str):
+        raise ValueError(f"unknown schedule {value!r}: use a number or lin_<initial value>")
+    return value
+
+
+def _eval_kwargs(text: str) -> dict[str, Any]:
+    """``policy_kwargs`` written as Python, as rl-zoo3 allows (``dict(net_arch=[64, 64])``)."""
+    from torch import nn  # noqa: PLC0415
+
+    value = eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn})  # noqa: S307
+    if not isinstance(value, dict):
+        raise ValueError(f"policy_kwargs must give a dict; got {text!r}")
+    return value
+
+
+def prepare(hyperparams: dict[str, Any]) -> dict[str, Any]:
+    """Split an rl-zoo3 entry into its parts.
+
+    Returns a dict with ``n_envs``, ``n_timesteps``, ``normalize`` (keyword arguments of
+    ``VecNormalize`` or None), ``env_kwargs``, ``policy`` and ``algo_kwargs`` (the rest, ready
+    for the algorithm's constructor).
+    """
+    hp = dict(hyperparams)
+    out: dict[str, Any] = {
+        "n_envs": int(hp.pop("n_envs", 1)),
+        "n_timesteps": int(float(hp.pop("n_timesteps"))),
+        "policy": hp.pop("policy", "MlpPolicy"),
+        "env_kwargs": dict(hp.pop("env_kwargs", None) or {}),
+    }
+    norm = hp.pop("normalize", False)
+    if isinstance(norm, str):
+        norm = ast.literal_eval(norm) if norm.strip().startswith("{") else eval(  # noqa: S307
+            norm, {"__builtins__": {}}, {"dict": dict, "True": True, "False": False})
+    if norm is True:
+        norm = {}
+    if isinstance(norm, dict) and "gamma" in hp:
+        norm = {**norm, "gamma": hp["gamma"]}
+    out["normalize"] = norm if isinstance(norm, dict) else None
+    out["action_repeat"] = _frame_skip(hp.pop("env_wrapper", None))
+    out["frame_stack"] = int(hp.pop("frame_stack", None) or 1)
+    if isinstance(hp.get("policy_kwargs"), str):
+        hp["policy_kwargs"] = _eval_kwargs(hp["policy_kwargs"])
+    for key in ("learning_rate", "clip_range", "clip_range_vf"):
+        if key in hp:
+            hp[key] = _schedule(hp[key])
+    if isinstance(hp.get("train_freq"), list):
+        hp["train_freq"] = tuple(hp["train_freq"])
+    out["algo_kwargs"] = hp
+    return out
+
+
+def _frame_skip(wrappers: Any) -> int:
+    """The ``skip`` of an ``rl_zoo3.wrappers.FrameSkip`` entry of ``env_wrapper`` (1 if none)."""
+    if wrappers is None:
+        return 1
+    skip = 1
+    for entry in wrappers if isinstance(wrappers, list) else [wrappers]:
+        name, kwargs = (next(iter(entry.items())) if isinstance(entry, dict) else (entry, {}))
+        if name.split(".")[-1] != "FrameSkip":
+            raise ValueError(f"env_wrapper {name!r} is not supported by agents.train (only "
+                             "rl_zoo3.wrappers.FrameSkip); use python -m rl_zoo3.train for it")
+        skip = int((kwargs or {}).get("skip", 4))
+        if skip < 1:
+            raise ValueError(f"FrameSkip skip = {skip!r} must be at least 1")
+    return skip
+
+
+def parse_env_kwargs(items: Sequence[str]) -> dict[str, Any]:
+    """``key:value`` pairs (rl-zoo3's ``--env-kwargs`` syntax); values are Python literals or,
+    failing that, strings."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"--env-kwargs expects key:value pairs; got {item!r}")
+        try:
+            value = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            value = text
+        out[key] = value
+    return out
+
+
+# --------------------------------------------------------------------------- training --
+def action_repeat_wrapper(venv: Any, repeat: int) -> Any:
+    """``venv`` with every action held for ``repeat`` control steps (rewards summed).
+
+    The batched version of rl-zoo3's ``FrameSkip``. A lander whose episode ends within the
+    repeat is reset by the adapter at once and keeps stepping its new episode with the held
+    action until the repeat is over; the rewards of those steps are not lost but added to that
+    lander's next transition, so every episode's rewards still add up to its return.
+    """
+    from stable_baselines3.common.vec_env import VecEnvWrapper  # noqa: PLC0415
+
+    class ActionRepeat(VecEnvWrapper):
+        def __init__(self, venv: Any, repeat: int):
+            super().__init__(venv)
+            self.repeat = int(repeat)
+            self._pending = np.zeros(self.num_envs, dtype=np.float64)
+            self._actions: Any = None
+
+        def reset(self) -> Any:
+            self._pending[:] = 0.0
+            return self.venv.reset()
+
+        def step_async(self, actions: Any) -> None:
+            self._actions = actions
+
+        def step_wait(self) -> Any:
+            n = self.num_envs
+            total = self._pending.copy()
+            self._pending[:] = 0.0
+            done = np.zeros(n, dtype=np.bool_)
+            infos: list[dict[str, Any]] = [{} for _ in range(n)]
+            obs = None
+            for _ in range(self.repeat):
+                self.venv.step_async(self._actions)
+                obs, rew, dones, step_infos = self.venv.step_wait()
+                total += np.where(done, 0.0, rew)
+                self._pending += np.where(done, rew, 0.0)
+                for i in np.flatnonzero(dones & ~done):
+                    infos[int(i)] = step_infos[int(i)]
+                done |= dones
+            return obs, total.astype(np.float32), done, infos
+
+    return ActionRepeat(venv, repeat)
+
+
+def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: int,
+                      log_path: Path, verbose: int, action_repeat: int,
+                      frame_stack: int) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415
+
+    from vrd_gym.evaluation import AgentPolicy, run_episodes, summarise  # noqa: PLC0415
+
+    class LandingMetricsCallback(BaseCallback):
+        """Every ``eval_freq`` steps, the deterministic policy on a fixed set of landings;
+        logs the paper's metrics (not only the return) and appends them to a CSV file."""
+
+        def __init__(self) -> None:
+            super().__init__(verbose)
+            self.rows: list[dict[str, float]] = []
+            self._last = 0
+
+        def _on_training_start(self) -> None:
+            self._evaluate()
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps - self._last >= eval_freq:
+                self._evaluate()
+            return True
+
+        def _on_training_end(self) -> None:
+            if self.num_timesteps != self._last:
+                self._evaluate()
+
+        def _evaluate(self) -> None:
+            self._last = self.num_timesteps
+            policy = AgentPolicy(self.model, self.model.get_vec_normalize_env(),
+                                 action_repeat=action_repeat, frame_stack=frame_stack)
+            batch = run_episodes(policy, n_episodes, seed=EVAL_SEED, env_kwargs=eval_kwargs)
+            m = summarise(batch.infos)
+            buf = self.model.ep_info_buffer
+            train_return = (sum(e["r"] for e in buf) / len(buf)) if buf else float("nan")
+            row = {"timesteps": self.num_timesteps, "time_s": time.perf_counter() - T0,
+                   "train_return_mean": train_return, **m}
+            self.rows.append(row)
+            for key, value in m.items():
+                self.logger.record(f"eval/{key}", value)
+            if self.verbose:
+                print(f"eval @ {self.num_timesteps}: return {m['return_mean']:.3f}, "
+                      f"peak/best {m['peak_over_best_mean']:.3f}, "
+                      f"bottom-out {m['bottom_out_rate']:.2f}", file=sys.stderr)
+            with open(log_path, "w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(row))
+                w.writeheader()
+                w.writerows(self.rows)
+
+    return LandingMetricsCallback()
+
+
+T0 = time.perf_counter()
+
+
+def train(
+    algo: str,
+    *,
+    config: str | Path | None = None,
+    timesteps: int | None = None,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    n_envs: int | None = None,
+    out: str | Path | None = None,
+    log_dir: str | Path = "runs",
+    eval_freq: int | None = None,
+    eval_episodes: int = 100,
+    checkpoint_freq: int | None = None,
+    progress_bar: bool = True,
+    tensorboard: bool = True,
+    verbose: int = 0,
+    command: str | None = None,
+) -> Path:
+    """Train ``algo`` (``ppo`` or ``sac``) and save it; returns the output folder.
+
+    Arguments mirror the command line: ``timesteps`` overrides the YAML's ``n_timesteps``,
+    ``env_kwargs`` update its ``env_kwargs``; ``eval_freq`` and ``checkpoint_freq`` count
+    environment steps (defaults: 20 and 4 evaluations / checkpoints per run).
+    """
+    import torch  # noqa: PLC0415
+
+    torch.set_num_threads(1)  # more threads stall on small machines and gain nothing here
+    from stable_baselines3 import PPO, SAC  # noqa: PLC0415
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback  # noqa: PLC0415
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize  # noqa: PLC0415
+
+    from vrd_gym.sb3 import make_vec_env  # noqa: PLC0415
+
+    global T0
+    T0 = time.perf_counter()
+    if algo not in ALGOS:
+        raise ValueError(f"algo = {algo!r} is not one of {', '.join(ALGOS)}")
+    config = Path(config) if config is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    raw = load_hyperparams(config)
+    hp = prepare(raw)
+    if timesteps is not None:
+        hp["n_timesteps"] = int(timesteps)
+    if n_envs is not None:
+        hp["n_envs"] = int(n_envs)
+    kwargs = {**hp["env_kwargs"], **(env_kwargs or {})}
+    total = hp["n_timesteps"]
+    run_name = f"{algo}_seed{seed}"
+    log_dir = Path(log_dir)
+    run_dir = log_dir / run_name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    out = Path(out) if out is not None else run_dir / "final"
+    out.mkdir(parents=True, exist_ok=True)
+
+    venv = make_vec_env(hp["n_envs"], seed=seed, **kwargs)
+    if hp["action_repeat"] > 1:
+        venv = action_repeat_wrapper(venv, hp["action_repeat"])
+    if hp["normalize"] is not None:
+        venv = VecNormalize(venv, **hp["normalize"])
+    if hp["frame_stack"] > 1:  # after the normalisation, as rl-zoo3 does
+        venv = VecFrameStack(venv, hp["frame_stack"])
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    model = cls(hp["policy"], venv, seed=seed, device="cpu", verbose=max(verbose - 1, 0),
+                tensorboard_log=str(log_dir / "tensorboard") if tensorboard else None,
+                **hp["algo_kwargs"])
+
+    eval_every = eval_freq or max(total // 20, 1)
+    ckpt_every = checkpoint_freq or max(total // 4, 1)
+    callbacks = [
+        _metrics_callback(kwargs, eval_episodes, eval_every, run_dir / "evaluations.csv",
+                          verbose, hp["action_repeat"], hp["frame_stack"]),
+        # CheckpointCallback counts calls (one per step of all n_envs landers).
+        CheckpointCallback(max(ckpt_every // hp["n_envs"], 1), str(run_dir / "checkpoints"),
+                           name_prefix=algo, save_vecnormalize=True),
+    ]
+    model.learn(total, callback=CallbackList(callbacks), progress_bar=progress_bar,
+                tb_log_name=run_name)
+    wall = time.perf_counter() - T0
+
+    model.save(out / "model.zip")
+    norm = model.get_vec_normalize_env()
+    if norm is not None:
+        norm.save(str(out / "vecnormalize.pkl"))
+    rows = callbacks[0].rows
+    (out / "evaluations.csv").write_text((run_dir / "evaluations.csv").read_text())
+    info = {
+        "algo": algo,
+        "env_id": ENV_ID,
+        "command": command or f"python -m agents.train --algo {algo} --seed {seed}",
+        "seed": seed,
+        "timesteps": int(model.num_timesteps),
+        "requested_timesteps": total,
+        "wall_time_s": round(wall, 1),
+        "n_envs": hp["n_envs"],
+        "action_repeat": hp["action_repeat"],
+        "frame_stack": hp["frame_stack"],
+        "env_steps": int(model.num_timesteps) * hp["action_repeat"],
+        "config": config.name,
+        "hyperparams": raw,
+        "env_kwargs": kwargs,
+        "final_eval": rows[-1] if rows else None,
+        "eval": {"episodes": eval_episodes, "seed": EVAL_SEED, "every": eval_every},
+        "versions": _versions(),
+    }
+    (out / "run.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
+    plot_learning_curve(rows, out / "learning_curve.png", _curve_title(algo, seed, kwargs),
+                        hp["action_repeat"])
+    venv.close()
+    return out
+
+
+def _versions() -> dict[str, str]:
+    import gymnasium  # noqa: PLC0415
+    import stable_baselines3  # noqa: PLC0415
+    import torch  # noqa: PLC0415
+
+    import vrd_gym  # noqa: PLC0415
+
+    return {"python": platform.python_version(), "torch": torch.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "gymnasium": gymnasium.__version__, "vrd_gym": vrd_gym.__version__}
+
+
+def plot_learning_curve(rows: Sequence[dict[str, float]], path: Path, title: str = "",
+                        action_repeat: int = 1) -> None:
+    """Return, peak over best, rebound and bottom-out rate of the periodic evaluations,
+    against the control steps of training (``action_repeat`` per decision of the agent)."""
+    if not rows:
+        return
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    x = [float(r["timesteps"]) * action_repeat / 1e6 for r in rows]
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    panels = [
+        ("return_mean", "return", "train_return_mean"),
+        ("peak_over_best_mean", "peak deceleration / best possible", None),
+        ("rebound_height_mean", "rebound height [m]", None),
+        ("bottom_out_rate", "bottom-out rate", None),
+    ]
+    for ax, (key, label, extra) in zip(axes.flat, panels):
+        ax.plot(x, [float(r[key]) for r in rows], marker="o", ms=3,
+                label="evaluation (deterministic, 100 fixed landings)")
+        if extra:
+            ax.plot(x, [float(r[extra]) for r in rows], alpha=0.6,
+                    label="training episodes (last 100)")
+            ax.legend(fontsize=7)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("control steps of training [millions]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def replot(run_folder: str | Path) -> Path:
+    """Redraw ``learning_curve.png`` of a saved run from its ``evaluations.csv`` and
+    ``run.json``."""
+    folder = Path(run_folder)
+    info = json.loads((folder / "run.json").read_text())
+    with open(folder / "evaluations.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    path = folder / "learning_curve.png"
+    plot_learning_curve(rows, path, _curve_title(info["algo"], info["seed"], info["env_kwargs"]),
+                        int(info.get("action_repeat", 1)))
+    return path
+
+
+def _curve_title(algo: str, seed: int, env_kwargs: dict[str, Any]) -> str:
+    spring = env_kwargs.get("spring", "vrd")
+    return f"{algo.upper()}, seed {seed}, {spring} spring, domain {env_kwargs.get('domain')}"
+
+
+# ------------------------------------------------------------------------ command line --
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m agents.train", description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", choices=ALGOS, required=True)
+    parser.add_argument("--config", metavar="FILE",
+                        help="rl-zoo3-format YAML (default agents/hyperparams/ALGO.yml)")
+    parser.add_argument("--timesteps", type=int, metavar="N", help="overrides n_timesteps")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
+                        help="environment arguments on top of the YAML's env_kwargs")
+    parser.add_argument("--n-envs", type=int, metavar="N", help="overrides n_envs")
+    parser.add_argument("--out", metavar="DIR", help="final model folder (default "
+                        "LOG_DIR/ALGO_seedS/final)")
+    parser.add_argument("--log-dir", default="runs", metavar="DIR",
+                        help="TensorBoard logs, checkpoints, evaluations (default runs)")
+    parser.add_argument("--eval-freq", type=int, metavar="STEPS")
+    parser.add_argument("--eval-episodes", type=int, default=100, metavar="N")
+    parser.add_argument("--checkpoint-freq", type=int, metavar="STEPS")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-tensorboard", action="store_true")
+    parser.add_argument("-v", "--verbose", type=int, default=1)
+    args = parser.parse_args(argv)
+    try:
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+    except ValueError as exc:
+        parser.error(str(exc))
+    shown = list(sys.argv[1:] if argv is None else argv)
+    command = "python -m agents.train " + " ".join(shlex.quote(a) for a in shown)
+    out = train(args.algo, config=args.config, timesteps=args.timesteps, seed=args.seed,
+                env_kwargs=env_kwargs, n_envs=args.n_envs, out=args.out, log_dir=args.log_dir,
+                eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+                checkpoint_freq=args.checkpoint_freq, progress_bar=not args.no_progress,
+                tensorboard=not args.no_tensorboard, verbose=args.verbose, command=command)
+    print(f"saved {out / 'model.zip'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

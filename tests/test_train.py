@@ -1,0 +1,136 @@
+"""Training: the rl-zoo3-format YAML files, and PPO and SAC trained, saved, loaded, evaluated."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from vrd_gym import ENV_ID
+
+ROOT = Path(__file__).resolve().parent.parent
+HYPERPARAMS = ROOT / "agents" / "hyperparams"
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_yaml_files_are_in_rl_zoo3_format(algo):
+    data = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    assert list(data) == [ENV_ID]
+    hp = data[ENV_ID]
+    assert {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"} <= set(hp)
+    assert hp["policy"] == "MlpPolicy" and hp["env_kwargs"]["domain"] == "table5"
+    sys.path.insert(0, str(ROOT))
+    from agents.train import load_hyperparams, prepare
+
+    parts = prepare(load_hyperparams(HYPERPARAMS / f"{algo}.yml"))
+    assert parts["normalize"] == {"norm_obs": True, "norm_reward": False,
+                                  "gamma": hp["gamma"]}
+    assert parts["action_repeat"] == 4 and parts["n_timesteps"] == int(hp["n_timesteps"])
+    assert "env_kwargs" not in parts["algo_kwargs"] and "n_envs" not in parts["algo_kwargs"]
+
+
+def test_command_line_helpers():
+    sys.path.insert(0, str(ROOT))
+    from agents.train import parse_env_kwargs, prepare
+
+    assert parse_env_kwargs(["domain:table5", "drop_height:(0.2, 0.8)", "c_max:0.3"]) == {
+        "domain": "table5", "drop_height": (0.2, 0.8), "c_max": 0.3}
+    with pytest.raises(ValueError, match="key:value"):
+        parse_env_kwargs(["domain"])
+    parts = prepare({"n_timesteps": 1e3, "learning_rate": "lin_1e-3",
+                     "policy_kwargs": "dict(net_arch=[8])"})
+    assert parts["algo_kwargs"]["learning_rate"](0.5) == pytest.approx(5e-4)
+    assert parts["algo_kwargs"]["policy_kwargs"] == {"net_arch": [8]}
+    with pytest.raises(ValueError, match="not supported"):
+        prepare({"n_timesteps": 1, "env_wrapper": "some.module.Wrapper"})
+
+
+sb3 = pytest.importorskip("stable_baselines3")
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _small_config(tmp_path: Path, algo: str) -> Path:
+    """The shipped file with fewer landers (and SAC's learning starting early)."""
+    data = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    hp = data[ENV_ID]
+    hp["n_envs"] = 4
+    if algo == "ppo":
+        hp.update(n_steps=256, batch_size=256)
+    else:
+        hp.update(learning_starts=200, buffer_size=10_000, batch_size=64)
+    path = tmp_path / f"{algo}.yml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_train_save_load_evaluate(tmp_path, algo, capsys):
+    sys.path.insert(0, str(ROOT))
+    from agents.train import train
+
+    from vrd_gym.cli import main
+    from vrd_gym.evaluation import SUITE, evaluate, load_agent
+
+    out = train(algo, config=_small_config(tmp_path, algo), timesteps=2048, seed=1,
+                out=tmp_path / "final", log_dir=tmp_path / "runs", eval_freq=1024,
+                eval_episodes=4, progress_bar=False, verbose=0)
+    for name in ("model.zip", "vecnormalize.pkl", "run.json", "learning_curve.png",
+                 "evaluations.csv"):
+        assert (out / name).stat().st_size > 0, name
+    run = json.loads((out / "run.json").read_text())
+    assert run["algo"] == algo and run["seed"] == 1 and run["timesteps"] >= 2048
+    assert run["env_steps"] == run["timesteps"] * run["action_repeat"]
+    assert run["wall_time_s"] > 0 and run["env_kwargs"]["domain"] == "table5"
+    assert list((tmp_path / "runs" / "tensorboard").iterdir())
+    assert list((tmp_path / "runs" / f"{algo}_seed1" / "checkpoints").iterdir())
+
+    agent = load_agent(out, name=f"tiny-{algo}")
+    assert agent.kind == "agent" and agent.action_repeat == 4
+    assert agent.frame_stack == (4 if algo == "ppo" else 1)
+    ev = evaluate([agent], [SUITE["nominal"], SUITE["table5"]], episodes=3)
+    for r in ev.results:
+        assert np.isfinite(r.metrics["return_mean"]) and r.policy == f"tiny-{algo}"
+    assert main(["evaluate", "--policies", str(out), "--suite", "nominal", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["results"][0]["kind"] == "agent"
+    assert data["results"][0]["metrics"]["return_mean"] == pytest.approx(
+        ev.result(f"tiny-{algo}", "nominal").metrics["return_mean"])
+
+
+def test_the_agent_holds_its_action_between_decisions(tmp_path):
+    from vrd_gym.evaluation import AgentPolicy
+
+    class Counter:
+        calls = 0
+
+        def predict(self, obs, deterministic=True):
+            Counter.calls += 1
+            return np.full((len(obs), 2), float(Counter.calls)), None
+
+    agent = AgentPolicy(Counter(), action_repeat=3, frame_stack=2)
+    agent.reset(2)
+    actions = [agent.act(np.ones((2, 9), np.float32))[0, 0] for _ in range(7)]
+    assert actions == [1, 1, 1, 2, 2, 2, 3]
+    assert agent._stack.shape == (2, 18)
+
+
+def test_rl_zoo3_trains_with_the_yaml(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID,
+           "--gym-packages", "vrd_gym", "-n", "2000", "--conf-file",
+           str(HYPERPARAMS / "ppo.yml"), "-f", str(tmp_path), "--eval-freq", "-1",
+           "--seed", "0", "--n-eval-envs", "1"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert list(tmp_path.glob("ppo/*/vrd_gym-VRDLander-v0.zip"))

@@ -1,0 +1,331 @@
+"""Semi-active controllers written from the physics: the bar the learned agents must clear.
+
+Each controller is a :class:`~vrd_gym.baselines.Policy` that reads only the environment's
+observation (what a real lander measures: chassis height and velocity, the payload
+accelerometer, the leg deflection and its rate, see ``VRDLanderEnv``) and commands the hinge
+damper and the ratchet of ``vrd_gym/VRDLander-v0`` (the VRD spring, ``action_mode=
+"damping+ratchet"``). What a controller knows of its lander is a design, a
+:class:`~vrd_gym.params.LanderParams` (Table 2 by default): the leg geometry, the drum's
+design foot force, the passive hinge damping, the chassis mass it was built for. The episode's
+own parameters (the mass, gravity and ground drawn from a domain) are not given to it, as they
+are not given to a trained agent; gravity is measured (below).
+
+Symbols: ``s`` leg length, ``theta = theta_0 + varphi`` the leg angle to the horizontal
+(negative: below it), ``s cos(theta)`` the lever arm of a vertical foot force about the hinge,
+``y'`` the chassis' vertical velocity (up > 0), ``varphi'`` the leg's deflection rate, ``Y`` the
+available stroke (the chassis travel over the full leg stroke), ``m/3`` the chassis mass one
+leg carries, ``F_d`` the drum's quasi-static foot force (``design_foot_force_N``: the VRD is
+synthesised to hold it constant over the stroke), ``c`` the hinge damping in force (the passive
+``c_p`` plus the commanded ``c_min <= c_cmd <= c_max``).
+
+**Inversion point.** The chassis stops moving down: ``y' >= 0`` (Sec 2's inversion point).
+Engaging the ratchet there and keeping it engaged stops the leg from extending, so the energy
+the drum stored is not returned to the chassis (the one-way mechanism the paper's Discussion
+proposes against the rebound).
+
+**Gravity** is measured, not assumed: the accelerometer reads ``y'' + g`` averaged over the last
+control step and the velocity's change over the step gives the same ``y''`` kinematically, so
+``g = a_meas - (y'_k - y'_{k-1}) / dt`` from the second step on (exact up to the float32
+rounding of the observation).
+
+``get_heuristic(name)`` builds one by name; :data:`HEURISTICS` lists them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .baselines import Policy
+from .envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT
+from .envs._step import (
+    ACCEL_SCALE_M_S2,
+    HEIGHT_SCALE_M,
+    RATE_SCALE_RAD_S,
+    VELOCITY_SCALE_M_S,
+)
+from .params import SPRING_MODELS, LanderParams
+
+__all__ = [
+    "HEURISTICS",
+    "ConstantForce",
+    "HeuristicPolicy",
+    "RatchetAtInversion",
+    "Skyhook",
+    "get_heuristic",
+    "heuristic_names",
+]
+
+#: Below this speed [m/s] the damping laws stop dividing by the velocity.
+_V_EPS = 1e-2
+
+
+class HeuristicPolicy(Policy):
+    """The common part: decoding the observation, the command map and the ratchet latch.
+
+    Args:
+        params: the lander design the controller is written for (geometry, drum force,
+            passive damping, nominal mass); Table 2 by default.
+        c_min, c_max: the environment's commanded damping range [N m s/rad].
+        ctrl_dt: the environment's control interval [s].
+        spring: the spring model of the leg it controls (``vrd`` by default; one of
+            :data:`vrd_gym.SPRING_MODELS`); it becomes part of the policy's ``env_kwargs``.
+    """
+
+    kind = "heuristic"
+
+    def __init__(self, params: LanderParams | None = None, *, c_min: float = DEFAULT_C_MIN,
+                 c_max: float = DEFAULT_C_MAX, ctrl_dt: float = DEFAULT_CTRL_DT,
+                 spring: str = "vrd"):
+        if spring not in SPRING_MODELS:
+            raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
+        self.spring = spring
+        p = params if params is not None else LanderParams()
+        if not c_max > c_min >= 0.0:
+            raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
+        if not ctrl_dt > 0.0:
+            raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be positive")
+        self.params = p
+        self.c_min = float(c_min)
+        self.c_max = float(c_max)
+        self.ctrl_dt = float(ctrl_dt)
+        self.leg_length = p.leg_length_m
+        self.theta0 = p.rest_angle_rad
+        self.stroke_angle = p.stroke_angle_rad
+        self.stroke = p.available_stroke_m
+        self.c_passive = p.effective_hinge_damping
+        self.reset(1)
+
+    @property
+    def env_kwargs(self) -> Mapping[str, Any]:
+        return MappingProxyType({"spring": self.spring, "action_mode": "damping+ratchet",
+                                 "c_min": self.c_min, "c_max": self.c_max,
+                                 "ctrl_dt": self.ctrl_dt})
+
+    # ---------------------------------------------------------------------- state --
+    def reset(self, n: int = 1) -> None:
+        self.n = int(n)
+        self.step_count = 0
+        self.latched = np.zeros(self.n, dtype=np.bool_)
+        self.v_prev = np.zeros(self.n)
+        self.gravity = np.full(self.n, self.params.gravity_m_s2)
+        self.y_touchdown = np.zeros(self.n)
+        self.v_touchdown = np.zeros(self.n)
+
+    # ------------------------------------------------------------------------ act --
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float64)
+        single = o.ndim == 1
+        o = o.reshape(1, -1) if single else o
+        if o.shape[0] != self.n:
+            self.reset(o.shape[0])
+        m = self._measure(o)
+        c_total = self.damping(m)
+        ratchet = self.ratchet(m)
+        self.step_count += 1
+        a = np.empty((o.shape[0], 2))
+        a[:, 0] = self.damping_to_action(c_total - self.c_passive)
+        a[:, 1] = np.where(ratchet, 1.0, -1.0)
+        return a[0] if single else a
+
+    def _measure(self, o: np.ndarray) -> dict[str, np.ndarray]:
+        y = o[:, 0] * HEIGHT_SCALE_M
+        vy = o[:, 1] * VELOCITY_SCALE_M_S
+        accel = o[:, 2] * ACCEL_SCALE_M_S2
+        phi = o[:, 3] * self.stroke_angle
+        rate = o[:, 4] * RATE_SCALE_RAD_S
+        if self.step_count == 0:
+            self.y_touchdown = y.copy()
+            self.v_touchdown = np.maximum(-vy, 0.0)
+        else:
+            self.gravity = accel - (vy - self.v_prev) / self.ctrl_dt
+        self.v_prev = vy.copy()
+        theta = self.theta0 + phi
+        return {"y": y, "vy": vy, "accel": accel, "phi": phi, "rate": rate, "theta": theta,
+                "lever": self.leg_length * np.cos(theta)}
+
+    def damping_to_action(self, c_cmd: np.ndarray) -> np.ndarray:
+        """Commanded damping [N m s/rad] -> action component 0 (clipped to the range)."""
+        c = np.clip(c_cmd, self.c_min, self.c_max)
+        return 2.0 * (c - self.c_min) / (self.c_max - self.c_min) - 1.0
+
+    def ratchet_at_inversion(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        """Latched from the first step at which the chassis is no longer moving down."""
+        if self.step_count > 0:
+            self.latched |= m["vy"] >= 0.0
+        return self.latched.copy()
+
+    # ------------------------------------------------------------ the control law --
+    def damping(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        """The hinge damping in force wanted [N m s/rad] (passive part included)."""
+        return np.full(self.n, self.c_passive)
+
+    def ratchet(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        """Whether the ratchet is engaged this step."""
+        return np.zeros(self.n, dtype=np.bool_)
+
+
+class RatchetAtInversion(HeuristicPolicy):
+    """The passive VRD leg plus the ratchet, engaged at the inversion point.
+
+    Control law::
+
+        c_cmd   = c_min                          (the damper stays open: c = c_p)
+        ratchet = engaged from the first step with y' >= 0 on (latched)
+
+    The compression is the passive lander's (it bottoms out wherever the passive VRD does);
+    the drum's stored energy is kept, so there is almost no rebound.
+    """
+
+    name = "ratchet-at-inversion"
+    description = "passive VRD damping, ratchet engaged at the inversion point"
+
+    def ratchet(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        return self.ratchet_at_inversion(m)
+
+
+class ConstantForce(HeuristicPolicy):
+    """Hold the foot force at the level that stops the lander in the available stroke.
+
+    The lowest constant deceleration that stops a chassis arriving at ``v_0`` within the stroke
+    ``Y`` is ``a* = v_0^2 / (2 Y)`` (Eq 30 with the available stroke: the reward's
+    normaliser). It needs the vertical foot force ``F* = (m/3) (g + a*)``; the drum supplies
+    ``F_d``, so the damper must add ``F* - F_d``, a torque ``(F* - F_d) s cos(theta)`` at the
+    leg rate ``varphi' = -y' / (s cos(theta))`` (the foot at rest on the ground)::
+
+        c = (F* - F_d) (s cos(theta))^2 / (-y')          [N m s/rad]
+        c_cmd = clip(c - c_p, c_min, c_max)
+        ratchet = engaged from the inversion point on (latched)
+
+    ``v_0`` is measured at touchdown (the first observation). The law is re-planned every step
+    on what is left, ``a*(t) = (-y')^2 / (2 Y_rem)`` with ``Y_rem = f Y - (y_td - y)`` the
+    stroke left of a fraction ``f`` of the available one: on its plan this is the same
+    constant force; off it (the leg's impact, the ground's compliance, a damper that
+    saturates as the lever arm grows over the stroke) it corrects instead of bottoming out.
+    ``stroke_fraction`` (``f``, default 0.9) keeps a margin for those.
+
+    Args:
+        stroke_fraction: ``f`` in (0, 1].
+        mass_kg: the chassis mass ``m`` the law assumes (default: the design's); the episode's
+            own mass is not observed.
+        other arguments: see :class:`HeuristicPolicy`.
+    """
+
+    name = "constant-force"
+    description = "damping for the constant foot force that stops in the stroke, then ratchet"
+
+    def __init__(self, params: LanderParams | None = None, *, stroke_fraction: float = 0.9,
+                 mass_kg: float | None = None, **kwargs: Any):
+        if not 0.0 < stroke_fraction <= 1.0:
+            raise ValueError(f"stroke_fraction = {stroke_fraction!r} must be in (0, 1]")
+        super().__init__(params, **kwargs)
+        if self.spring != "vrd":
+            raise ValueError("the constant-force law needs the VRD's constant drum force; "
+                             f"spring = {self.spring!r}")
+        self.stroke_fraction = float(stroke_fraction)
+        self.mass_kg = float(mass_kg) if mass_kg is not None else self.params.lander_mass_kg
+        if not self.mass_kg > 0.0:
+            raise ValueError(f"mass_kg = {mass_kg!r} must be positive")
+        self.drum_force = self.params.design_foot_force_N
+
+    def damping(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        v = np.maximum(-m["vy"], 0.0)
+        travelled = self.y_touchdown - m["y"]
+        left = np.maximum(self.stroke_fraction * self.stroke - travelled, 1e-3)
+        a_req = v * v / (2.0 * left)
+        force = (self.mass_kg / 3.0) * (self.gravity + a_req)
+        c = (force - self.drum_force) * m["lever"] ** 2 / np.maximum(v, _V_EPS)
+        # after the inversion point the ratchet holds the leg; the damper stays open
+        return np.where(self.latched | (v <= 0.0), self.c_passive, c)
+
+    def ratchet(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        return self.ratchet_at_inversion(m)
+
+
+class Skyhook(HeuristicPolicy):
+    """Clipped continuous skyhook (Karnopp's semi-active suspension law).
+
+    The ideal skyhook damper pushes the chassis against its absolute velocity,
+    ``F_sky = -c_sky y'``. The hinge damper can only resist the leg's motion: its torque
+    ``c varphi'`` gives the chassis a vertical force ``c varphi' / (s cos(theta))`` upwards
+    while the leg compresses (``varphi' > 0``). It can therefore produce ``F_sky`` only when
+    the two have the same sign, ``y' varphi' < 0`` (compressing while falling, extending while
+    rising)::
+
+        c = c_sky (-y') s cos(theta) / varphi'    if y' varphi' < 0
+        c = c_min + c_p                            otherwise
+        c_cmd = clip(c - c_p, c_min, c_max)
+
+    With ``ratchet=True`` the ratchet is engaged from the inversion point on as well.
+
+    The gain ``c_sky`` [N s/m] is tuned the usual way, on the design case: the value of a sweep
+    of 1-20 N s/m with the best return on the nominal Table 2 drop, 15 N s/m without the
+    ratchet (the default) and 2 N s/m with it (``skyhook-ratchet``; the same for the linear
+    spring).
+    """
+
+    name = "skyhook"
+    description = "clipped continuous skyhook damping (gain tuned on the nominal drop)"
+
+    def __init__(self, params: LanderParams | None = None, *, c_sky: float = 15.0,
+                 ratchet: bool = False, **kwargs: Any):
+        if not c_sky >= 0.0 or not math.isfinite(c_sky):
+            raise ValueError(f"c_sky = {c_sky!r} must be a finite number >= 0")
+        super().__init__(params, **kwargs)
+        self.c_sky = float(c_sky)
+        self.use_ratchet = bool(ratchet)
+        if self.use_ratchet:
+            self.name = "skyhook-ratchet"
+            self.description = "clipped continuous skyhook, ratchet engaged at inversion"
+
+    def damping(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        vy, rate = m["vy"], m["rate"]
+        active = vy * rate < 0.0
+        safe = np.where(np.abs(rate) > 1e-6, rate, 1e-6)
+        c = self.c_sky * (-vy) * m["lever"] / safe
+        return np.where(active, c, self.c_min + self.c_passive)
+
+    def ratchet(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        if self.use_ratchet:
+            return self.ratchet_at_inversion(m)
+        return np.zeros(self.n, dtype=np.bool_)
+
+
+def _named(policy: HeuristicPolicy, name: str, description: str) -> HeuristicPolicy:
+    policy.name = name
+    policy.description = description
+    return policy
+
+
+#: Every heuristic by name: a factory of a fresh controller (Table 2 design, default range).
+#: The ``-linear`` ones control a leg with Table 4's linear spring instead of the VRD (the same
+#: damper and ratchet): the bar for an agent trained on that leg.
+HEURISTICS: Mapping[str, Callable[[], HeuristicPolicy]] = MappingProxyType({
+    "ratchet-at-inversion": RatchetAtInversion,
+    "constant-force": ConstantForce,
+    "skyhook": Skyhook,
+    "skyhook-ratchet": lambda: Skyhook(c_sky=2.0, ratchet=True),
+    "ratchet-at-inversion-linear": lambda: _named(
+        RatchetAtInversion(spring="linear"), "ratchet-at-inversion-linear",
+        "linear spring (Eq 25), passive damping, ratchet engaged at the inversion point"),
+    "skyhook-ratchet-linear": lambda: _named(
+        Skyhook(c_sky=2.0, ratchet=True, spring="linear"), "skyhook-ratchet-linear",
+        "linear spring (Eq 25), clipped skyhook, ratchet engaged at inversion"),
+})
+
+
+def heuristic_names() -> list[str]:
+    """The names of :data:`HEURISTICS`."""
+    return list(HEURISTICS)
+
+
+def get_heuristic(name: str) -> HeuristicPolicy:
+    """A new controller called ``name``; ValueError lists the valid names."""
+    try:
+        return HEURISTICS[name]()
+    except KeyError:
+        raise ValueError(f"unknown heuristic {name!r}; valid: {', '.join(HEURISTICS)}") from None
