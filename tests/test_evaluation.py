@@ -152,3 +152,45 @@ def test_the_evaluation_does_not_import_stable_baselines3_for_baselines():
         "assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_the_oracle_gap_is_reported(tmp_path, monkeypatch):
+    from vrd_gym.oracle import OraclePolicy, OracleSettings
+
+    monkeypatch.setenv("VRD_GYM_CACHE", str(tmp_path / "cache"))
+    cheap = OracleSettings(popsize=4, starts=(("scale", 0.3),), n_start_bases=1,
+                           max_generations=3, patience=2, plans=(1.0,))
+    oracle = OraclePolicy(cheap, max_episodes=2, progress=False)
+    assert "oracle" not in [p.name for p in resolve_policies("all", None)]
+    assert [p.name for p in resolve_policies("oracle", None)] == ["oracle"]
+    ev = evaluate([get_heuristic("constant-force"), oracle],
+                  [SUITE["nominal"], SUITE["table5"]], episodes=3)
+    assert ev.result("oracle", "table5").n_episodes == 2  # capped: its first two episodes
+    r, o = ev.result("constant-force", "table5"), ev.result("oracle", "table5")
+    assert r.n_episodes == 3 and len(r.cases[0]["returns"]) == 3
+    gap = np.mean(np.subtract(r.cases[0]["returns"][:2], o.cases[0]["returns"]))
+    assert r.metrics["return_gap_to_oracle"] == pytest.approx(gap)
+    for res in ev.results:
+        assert math.isfinite(res.metrics["return_gap_to_oracle"])
+        assert math.isfinite(res.cases[0]["metrics"]["return_gap_to_oracle"])
+    assert o.metrics["return_gap_to_oracle"] == 0.0
+    data = json.loads(json.dumps(to_json(ev), allow_nan=False))
+    gaps = {(d["policy"], d["scenario"]): d["metrics"]["return_gap_to_oracle"]
+            for d in data["results"]}
+    assert gaps[("constant-force", "nominal")] == pytest.approx(
+        ev.result("constant-force", "nominal").metrics["return_gap_to_oracle"])
+    assert all(isinstance(g, float) for g in gaps.values())
+    text = write_report(ev, tmp_path / "out").read_text()
+    assert "Δ oracle" in text and "(oracle: the first 2; Δ oracle over those)" in text
+    assert compare(ev) is None  # the oracle is not an agent
+    # without the oracle the gap is NaN (null in the JSON)
+    ev2 = evaluate([get_heuristic("constant-force")], [SUITE["nominal"]])
+    assert math.isnan(ev2.results[0].metrics["return_gap_to_oracle"])
+    assert to_json(ev2)["results"][0]["metrics"]["return_gap_to_oracle"] is None
+
+
+def test_evaluate_command_oracle_episodes_option(capsys):
+    assert main(["evaluate", "--policies", "oracle", "--oracle-episodes", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vrd-gym evaluate: error: --oracle-episodes: must be at least 1")
+    assert len(err.strip().splitlines()) == 1

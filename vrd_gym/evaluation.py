@@ -26,14 +26,19 @@ heuristic controllers of :mod:`vrd_gym.heuristics`, and trained stable-baselines
 model file (``model.zip``, with ``vecnormalize.pkl`` and ``run.json`` beside it) or a folder
 holding one. ``all`` is every baseline, heuristic and agent of the agents folder
 (``agents/pretrained`` of the repository by default). stable-baselines3 is imported only when
-an agent is evaluated.
+an agent is evaluated. ``oracle`` (:class:`vrd_gym.oracle.OraclePolicy`, never part of ``all``)
+is the trajectory-optimised bound of the damper and the ratchet: it is told each episode's
+parameters (``set_episodes``) and runs the first ``max_episodes`` landings of a randomised
+case (``--oracle-episodes``, 20 by default; its optimisations are cached on disk).
 
 **Metrics** per policy and group (:func:`summarise`): the mean and standard deviation of the
 return and of the peak deceleration over the drop's best possible deceleration
 ``v^2 / (2 Y_available)`` (the reward's normaliser), ``eta_E_eff`` (Eq 4 on the deceleration
 history), the rebound height [m], the bottom-out and crash rates, the settling time [s since
 touchdown; an episode that does not settle within the time limit counts as the limit] and the
-settled rate.
+settled rate; with the oracle evaluated, ``return_gap_to_oracle``: the mean over the episodes
+both ran (a randomised case's first ones: the same seeds) of the policy's return minus the
+oracle's (NaN without the oracle).
 """
 
 from __future__ import annotations
@@ -144,6 +149,7 @@ DEFAULT_EPISODES = 200
 METRICS: dict[str, tuple[str, str]] = {
     "return_mean": ("return", ""),
     "return_std": ("return, std", ""),
+    "return_gap_to_oracle": ("return - oracle's, same episodes", ""),
     "peak_over_best_mean": ("peak / best", ""),
     "peak_over_best_std": ("peak / best, std", ""),
     "peak_deceleration_mean": ("peak deceleration", "m/s^2"),
@@ -206,6 +212,9 @@ def run_episodes(
         obs, _ = env.reset(seed=seed + start)
         params.extend(env.params)
         policy.reset(n)
+        set_episodes = getattr(policy, "set_episodes", None)
+        if set_episodes is not None:  # a privileged policy (the oracle) is told the landings
+            set_episodes(list(env.params), kwargs)
         done = np.zeros(n, dtype=np.bool_)
         batch_infos: list[dict[str, Any] | None] = [None] * n
         rec = _Recorder(env) if record else None
@@ -313,6 +322,7 @@ def summarise(infos: Sequence[Mapping[str, Any]], *, settle_time_s: float = 0.1,
     out["bottom_out_rate"] = float(arr("bottomed_out").mean())
     out["crash_rate"] = float(arr("crashed").mean())
     out["settled_rate"] = float(settled.mean())
+    out["return_gap_to_oracle"] = math.nan  # set by evaluate() when the oracle ran
     return {k: out[k] for k in METRICS}
 
 # ------------------------------------------------------------------ trained agents --
@@ -484,9 +494,10 @@ def resolve_policies(spec: str | Sequence[str],
     """Policies from names: a baseline, a heuristic, a shipped agent (a folder name of
     ``agents_dir``), a model path (``*.zip`` or a folder with ``model.zip``), a policy of your
     own as ``module:attribute`` (a :class:`~vrd_gym.baselines.Policy` or a zero-argument
-    factory of one), or a group: ``all``, ``baselines``, ``heuristics``, ``agents``. ``spec``
-    is a list or a comma-separated string. ValueError names a bad entry and lists the valid
-    names.
+    factory of one), or a group: ``all``, ``baselines``, ``heuristics``, ``agents``; and
+    ``oracle`` (:class:`vrd_gym.oracle.OraclePolicy`, which optimises each landing: never part
+    of ``all``). ``spec`` is a list or a comma-separated string. ValueError names a bad entry
+    and lists the valid names.
     """
     names = [s.strip() for s in (spec.split(",") if isinstance(spec, str) else spec)]
     names = [n for n in names if n]
@@ -513,7 +524,11 @@ def resolve_policies(spec: str | Sequence[str],
                 add(load_agent(path, agent_name))
         if name in POLICY_GROUPS:
             continue
-        if name in BASELINES:
+        if name == "oracle":
+            from .oracle import OraclePolicy  # noqa: PLC0415
+
+            add(OraclePolicy())
+        elif name in BASELINES:
             add(BASELINES[name])
         elif name in HEURISTICS:
             add(HEURISTICS[name]())
@@ -524,7 +539,7 @@ def resolve_policies(spec: str | Sequence[str],
         elif ":" in name:
             add(_import_policy(name))
         else:
-            valid = [*POLICY_GROUPS, *BASELINES, *HEURISTICS, *agents]
+            valid = [*POLICY_GROUPS, "oracle", *BASELINES, *HEURISTICS, *agents]
             raise ValueError(f"unknown policy {name!r}; valid: {', '.join(valid)} "
                              "or a model file (.zip) or a folder holding model.zip")
     return out
@@ -604,8 +619,11 @@ def evaluate(
 ) -> Evaluation:
     """Run every policy on every scenario of ``groups`` (default: the whole suite).
 
-    ``episodes`` is the episode count of a randomised scenario; deterministic ones run once.
-    With ``record_nominal`` the time histories of the nominal drop are kept (for the figure).
+    ``episodes`` is the episode count of a randomised scenario; deterministic ones run once; a
+    policy with a ``max_episodes`` attribute (the oracle) runs at most that many (the first
+    ones: the same seeds). With ``record_nominal`` the time histories of the nominal drop are
+    kept (for the figure). When an oracle (kind ``"oracle"``) was evaluated, every result and
+    case gets ``return_gap_to_oracle`` (see :func:`_add_oracle_gaps`).
     """
     if episodes < 1:
         raise ValueError(f"episodes = {episodes!r} must be at least 1")
@@ -620,19 +638,45 @@ def evaluate(
             cases = []
             for sc in group.scenarios:
                 n = episodes if sc.randomised else 1
+                cap = getattr(policy, "max_episodes", None)
+                if cap is not None:
+                    n = min(n, int(cap))
                 record = record_nominal and group.name == "nominal"
                 batch = run_episodes(policy, n, seed=sc.seed, env_kwargs=sc.env_kwargs,
                                      record=record)
                 all_infos.extend(batch.infos)
                 cases.append({"case": sc.name, "n_episodes": n,
-                              "metrics": summarise(batch.infos)})
+                              "metrics": summarise(batch.infos),
+                              "returns": [float(i["episode_return"]) for i in batch.infos]})
                 if record and batch.histories is not None:
                     ev.histories[policy.name] = {k: v[:, 0] for k, v in batch.histories.items()}
                     ev.best_possible[sc.name] = batch.params[0].best_possible_deceleration_m_s2
             ev.results.append(Result(policy.name, policy.kind, group.name, len(all_infos),
                                      summarise(all_infos), cases, policy.description))
+    _add_oracle_gaps(ev)
     ev.wall_time_s = time.perf_counter() - t0
     return ev
+
+
+def _add_oracle_gaps(ev: Evaluation) -> None:
+    """``return_gap_to_oracle`` of every result and case: the mean over the episodes both the
+    policy and the oracle (the first result of kind ``"oracle"`` on the group) ran, case by
+    case (the first ones of a randomised case: the same seeds), of the policy's return minus
+    the oracle's; NaN where the oracle did not run. A group's gap is the mean over all its
+    paired episodes."""
+    from .oracle import return_gap  # noqa: PLC0415
+
+    for r in ev.results:
+        oracle = next((o for o in ev.results if o.kind == "oracle" and o.scenario == r.scenario),
+                      None)
+        ref = {c["case"]: c.get("returns", []) for c in oracle.cases} if oracle else {}
+        diffs: list[float] = []
+        for c in r.cases:
+            mine, theirs = c.get("returns", []), ref.get(c["case"], [])
+            c["metrics"]["return_gap_to_oracle"] = return_gap(mine, theirs)
+            k = min(len(mine), len(theirs))
+            diffs.extend(float(a) - float(b) for a, b in zip(mine[:k], theirs[:k]))
+        r.metrics["return_gap_to_oracle"] = float(np.mean(diffs)) if diffs else math.nan
 
 
 #: The metrics of the comparison, and whether higher is better.
@@ -659,7 +703,7 @@ def compare(ev: Evaluation, scenario: str = "table5",
     if not agents:
         return None
     best = max(agents, key=lambda r: r.metrics["return_mean"])
-    others = [r for r in rows if r is not best and r.kind != "agent"]
+    others = [r for r in rows if r is not best and r.kind not in ("agent", "oracle")]
     table = []
     for r in others:
         delta = {k: best.metrics[k] - r.metrics[k] for k in COMPARED}
@@ -713,6 +757,7 @@ def _fmt(x: float, digits: int = 2, scale: float = 1.0) -> str:
 #: Columns of the tables: header, formatter of a metrics dict.
 _COLUMNS: list[tuple[str, Callable[[dict[str, float]], str]]] = [
     ("return", lambda m: f"{_fmt(m['return_mean'], 3)} ± {_fmt(m['return_std'], 2)}"),
+    ("Δ oracle", lambda m: _signed(m["return_gap_to_oracle"], 3)),
     ("peak / best", lambda m: f"{_fmt(m['peak_over_best_mean'])} ± "
                               f"{_fmt(m['peak_over_best_std'])}"),
     ("η_E,eff", lambda m: f"{_fmt(m['eta_E_eff_mean'], 3)} ± {_fmt(m['eta_E_eff_std'], 2)}"),
@@ -728,6 +773,24 @@ def _group_rows(ev: Evaluation, group: str) -> list[Result]:
     return [r for r in ev.results if r.scenario == group]
 
 
+def _table_title(title: str, rows: Sequence[Result]) -> str:
+    """A group table's title: the largest episode count, and how many the oracle ran if
+    fewer."""
+    n = max(r.n_episodes for r in rows)
+    text = f"{title}: {n} episode{'s' if n != 1 else ''} per policy"
+    fewer = [r.n_episodes for r in rows if r.kind == "oracle" and r.n_episodes < n]
+    if fewer:
+        text += f" (oracle: the first {fewer[0]}; Δ oracle over those)"
+    return text
+
+
+def _best_return(rows: Sequence[Result]) -> float:
+    """The best mean return of a table's rows, the oracle's aside (a bound, not a contender;
+    its mean is over fewer episodes)."""
+    pool = [r for r in rows if r.kind != "oracle"] or list(rows)
+    return max(r.metrics["return_mean"] for r in pool)
+
+
 def print_tables(ev: Evaluation, console: Any = None) -> None:
     """One rich table per scenario group, then the comparison of the best agent."""
     from rich.console import Console  # noqa: PLC0415
@@ -740,17 +803,16 @@ def print_tables(ev: Evaluation, console: Any = None) -> None:
         rows = _group_rows(ev, group.name)
         if not rows:
             continue
-        n = rows[0].n_episodes
-        table = Table(title=f"{group.title}: {n} episode{'s' if n != 1 else ''} per policy",
-                      title_justify="left")
+        table = Table(title=_table_title(group.title, rows), title_justify="left")
         table.add_column("policy", justify="left", no_wrap=True)
         table.add_column("kind", justify="left")
         for head, _ in _COLUMNS:
             table.add_column(escape(head), justify="right", no_wrap=True)
-        best = max(r.metrics["return_mean"] for r in rows)
+        best = _best_return(rows)
         for r in rows:
             cells = [fmt(r.metrics) for _, fmt in _COLUMNS]
-            style = "bold" if r.metrics["return_mean"] == best else None
+            style = "bold" if r.metrics["return_mean"] == best and r.kind != "oracle" \
+                else None
             table.add_row(r.policy, r.kind, *cells, style=style)
         console.print(table)
     cmp = compare(ev)
@@ -804,13 +866,13 @@ def markdown_tables(ev: Evaluation) -> list[str]:
         rows = _group_rows(ev, group.name)
         if not rows:
             continue
-        n = rows[0].n_episodes
-        lines += [f"### {group.title}: {n} episode{'s' if n != 1 else ''} per policy", "",
+        lines += [f"### {_table_title(group.title, rows)}", "",
                   "| policy | kind | " + " | ".join(h for h, _ in _COLUMNS) + " |",
                   "|---|---|" + "---:|" * len(_COLUMNS)]
-        best = max(r.metrics["return_mean"] for r in rows)
+        best = _best_return(rows)
         for r in rows:
-            name = f"**{r.policy}**" if r.metrics["return_mean"] == best else r.policy
+            name = f"**{r.policy}**" if r.metrics["return_mean"] == best and \
+                r.kind != "oracle" else r.policy
             lines.append(f"| {name} | {r.kind} | "
                          + " | ".join(fmt(r.metrics) for _, fmt in _COLUMNS) + " |")
         lines.append("")
@@ -846,7 +908,7 @@ def _plt() -> Any:
     return plt
 
 
-_KIND_COLOURS = {"passive": "0.6", "heuristic": "C0", "agent": "C3"}
+_KIND_COLOURS = {"passive": "0.6", "heuristic": "C0", "agent": "C3", "oracle": "black"}
 _BAR_METRICS = [
     ("return_mean", "return_std", "return (higher is better)", 1.0),
     ("peak_over_best_mean", "peak_over_best_std", "peak deceleration / best possible", 1.0),
@@ -879,7 +941,9 @@ def plot_bars(ev: Evaluation, group: str, path: Path) -> Path | None:
         ax.set_title(label, fontsize=10)
         ax.grid(axis="x", alpha=0.3)
     title = next((g.title for g in ev.groups if g.name == group), group)
-    fig.suptitle(f"{title}: grey passive, blue heuristic, red agent")
+    legend = "grey passive, blue heuristic, red agent" + (
+        ", black oracle" if any(r.kind == "oracle" for r in rows) else "")
+    fig.suptitle(f"{title}: {legend}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -892,7 +956,8 @@ def _colours(plt: Any, kinds: Sequence[str]) -> list[Any]:
     palettes = {
         "passive": [plt.get_cmap("Blues")(0.35 + 0.6 * i / 9) for i in range(10)],
         "heuristic": [plt.get_cmap("tab10")(i) for i in (1, 2, 4, 5, 6, 8, 9)],
-        "agent": ["crimson", "black", "darkviolet", "darkgoldenrod", "teal"],
+        "agent": ["crimson", "darkgreen", "darkviolet", "darkgoldenrod", "teal"],
+        "oracle": ["black", "dimgrey"],
     }
     used = {k: 0 for k in palettes}
     out = []
@@ -911,7 +976,7 @@ def plot_nominal_histories(ev: Evaluation, path: Path) -> Path | None:
     plt = _plt()
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(11, 9))
     kinds = {r.policy: r.kind for r in ev.results}
-    styles = {"passive": ":", "heuristic": "--", "agent": "-"}
+    styles = {"passive": ":", "heuristic": "--", "agent": "-", "oracle": "-."}
     t_end = 0.0
     colours = _colours(plt, [kinds.get(name, "") for name in ev.histories])
     for k, (name, h) in enumerate(ev.histories.items()):
@@ -919,7 +984,7 @@ def plot_nominal_histories(ev: Evaluation, path: Path) -> Path | None:
         keep = np.isfinite(t) & (t <= 0.3)
         t_end = max(t_end, float(np.nanmax(t[keep])) if keep.any() else 0.0)
         kind = kinds.get(name, "")
-        lw = {"agent": 2.0, "heuristic": 1.4}.get(kind, 0.9)
+        lw = {"agent": 2.0, "heuristic": 1.4, "oracle": 2.0}.get(kind, 0.9)
         colour = colours[k]
         ax1.plot(t[keep] * 1e3, h["acc"][keep], ls=styles.get(kind, "-"), lw=lw, color=colour,
                  label=f"{name} ({kind})")
@@ -936,7 +1001,7 @@ def plot_nominal_histories(ev: Evaluation, path: Path) -> Path | None:
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
     fig.suptitle("Nominal drop (Table 2, H = 0.5 m): every policy (dotted passive, dashed "
-                 "heuristic, solid agent)")
+                 "heuristic, solid agent, dash-dotted oracle)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -950,12 +1015,12 @@ def plot_drop_sweep(ev: Evaluation, path: Path) -> Path | None:
         return None
     plt = _plt()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
-    styles = {"passive": ":", "heuristic": "--", "agent": "-"}
+    styles = {"passive": ":", "heuristic": "--", "agent": "-", "oracle": "-."}
     colours = _colours(plt, [r.kind for r in rows])
     for k, r in enumerate(rows):
         h = [float(c["case"][2:-1]) for c in r.cases]
         kw = {"ls": styles.get(r.kind, "-"), "marker": "o", "ms": 3, "color": colours[k],
-              "lw": {"agent": 2.0, "heuristic": 1.4}.get(r.kind, 0.9)}
+              "lw": {"agent": 2.0, "heuristic": 1.4, "oracle": 2.0}.get(r.kind, 0.9)}
         ax1.plot(h, [c["metrics"]["return_mean"] for c in r.cases], label=r.policy, **kw)
         ax2.plot(h, [c["metrics"]["peak_over_best_mean"] for c in r.cases], **kw)
     ax1.set_ylabel("return")
@@ -990,7 +1055,9 @@ def write_report(ev: Evaluation, out: str | Path, command: str = "vrd-gym evalua
              "(peak/best + rebound/stroke + bottomed out + 10 crashed); peak/best: the peak "
              "deceleration over the drop's best possible deceleration v²/(2 Y_available); "
              "settle: time from touchdown to settling (an episode that does not settle counts "
-             "as the 1.5 s limit); ± one standard deviation over the group's episodes.", ""]
+             "as the 1.5 s limit); Δ oracle: the return minus the oracle's on the same "
+             "episodes (those both ran; n/a without the oracle); ± one standard deviation over "
+             "the group's episodes.", ""]
     cmp = compare(ev)
     if cmp is not None:
         lines += ["## Headline: the best agent against every other policy", ""]
@@ -1035,6 +1102,13 @@ def add_arguments(parser: Any) -> None:
                         help=f"episodes of a randomised group (default {DEFAULT_EPISODES})")
     parser.add_argument("--agents-dir", default=str(DEFAULT_AGENTS_DIR), metavar="DIR",
                         help="where the shipped agents are (default agents/pretrained)")
+    from .oracle import DEFAULT_ORACLE_EPISODES  # noqa: PLC0415
+
+    parser.add_argument("--oracle-episodes", type=int, default=DEFAULT_ORACLE_EPISODES,
+                        metavar="N",
+                        help="episodes of a randomised group the oracle runs, the first ones "
+                             f"(default {DEFAULT_ORACLE_EPISODES}; each is an optimisation, "
+                             "cached)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--out", metavar="DIR", help="write CSV, REPORT.md and figures here")
 
@@ -1046,6 +1120,8 @@ def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
 
     if args.episodes < 1:
         raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
+    if args.oracle_episodes < 1:
+        raise ValueError(f"--oracle-episodes: must be at least 1; got {args.oracle_episodes}")
     try:
         groups = resolve_suite(args.suite)
     except ValueError as exc:
@@ -1054,6 +1130,9 @@ def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
         policies = resolve_policies(args.policies, args.agents_dir)
     except ValueError as exc:
         raise ValueError(f"--policies: {exc}") from None
+    for p in policies:
+        if p.kind == "oracle" and hasattr(p, "max_episodes"):
+            p.max_episodes = args.oracle_episodes
     log = (lambda msg: print(msg, file=sys.stderr)) if args.json else None
     ev = evaluate(policies, groups, episodes=args.episodes,
                   record_nominal=args.out is not None, progress=log)
