@@ -34,6 +34,7 @@ from vrd_gym.physics import kernel as K
 from vrd_gym.physics.metrics import DropMetrics, metrics_from_acc
 from vrd_gym.physics.model import TableSet, initial_state, pack
 from vrd_gym.simulation import simulate_drop
+from vrd_gym.jsonsafe import json_safe
 
 __all__ = [
     "BOUND_METRIC",
@@ -825,19 +826,6 @@ def overlay_plot(results: dict[str, CaseResult], path: Path) -> None:
     plt.close(fig)
 
 
-def _json_safe(value: Any) -> Any:
-    """The value with non-finite floats as None, so that the output is strict JSON."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
 def _case_rows(results: list[dict[str, CaseResult]], primary: str) -> list[dict[str, Any]]:
     rows = []
     for by_scheme in results:
@@ -956,7 +944,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "case": worst.label(),
             "rows": explicit_convergence(worst, duration_s=args.duration),
         }
-    payload = _json_safe(payload)
+    payload = json_safe(payload)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "crossval_mujoco.json").write_text(json.dumps(payload, indent=1, allow_nan=False))
     all_ok = all(r[primary].passed for r in results)

@@ -36,6 +36,7 @@ from vrd_gym.evaluation import DEFAULT_AGENTS_DIR, load_agent, shipped_agents
 from vrd_gym.heuristics import get_heuristic, heuristic_names
 from vrd_gym.oracle import OraclePolicy
 from vrd_gym.params import GRAVITY_PRESETS, LanderParams
+from vrd_gym.jsonsafe import json_safe
 
 #: The landings of the figure: title, parameters.
 SCENARIOS: tuple[tuple[str, LanderParams], ...] = (
@@ -185,7 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     png = args.out / "oracle_schedules.png"
     fig.savefig(png, dpi=120)
     plt.close(fig)
-    (args.out / "oracle_figure.json").write_text(json.dumps(_finite(summary), indent=1) + "\n")
+    (args.out / "oracle_figure.json").write_text(json.dumps(json_safe(summary), indent=1) + "\n")
     for entry in summary:
         print(entry["scenario"])
         for p in entry["policies"]:
@@ -194,16 +195,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{p['rebound_over_stroke']:.3f}")
     print(f"wrote {png} and {args.out / 'oracle_figure.json'}")
     return 0
-
-
-def _finite(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    return obj
 
 
 if __name__ == "__main__":

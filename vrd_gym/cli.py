@@ -12,6 +12,7 @@ import math
 import sys
 from collections.abc import Sequence
 
+from .jsonsafe import json_safe
 from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams, resolve_gravity
 from .simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, SimulationError, simulate_drop
 
@@ -118,15 +119,6 @@ def _option_message(message: str) -> str:
     return message
 
 
-def _finite_or_none(obj):
-    """JSON has no NaN: undefined metrics (say, no inversion within the run) become null."""
-    if isinstance(obj, dict):
-        return {k: _finite_or_none(v) for k, v in obj.items()}
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def _summary(m, params: LanderParams, args) -> str:
     rows = [
         ("spring model", f"{params.spring_model} ({'damped' if params.damped else 'undamped'})"),
@@ -201,7 +193,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.json:
         out = m.to_dict()
         out["params"] = params.to_dict()
-        print(json.dumps(_finite_or_none(out), allow_nan=False))
+        print(json.dumps(json_safe(out), allow_nan=False))
     else:
         print(_summary(m, params, args))
         if args.plot:

@@ -57,6 +57,7 @@ import numpy as np
 
 from .baselines import BASELINES, Policy
 from .heuristics import HEURISTICS
+from .jsonsafe import json_safe
 from .params import GRAVITY_PRESETS
 
 __all__ = [
@@ -715,19 +716,6 @@ def compare(ev: Evaluation, scenario: str = "table5",
 
 
 # ========================================================================== outputs ==
-def _finite(obj: Any) -> Any:
-    """JSON has no NaN: undefined values become null."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
 def _plain(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {k: _plain(v) for k, v in obj.items()}
@@ -739,7 +727,7 @@ def to_json(ev: Evaluation) -> dict[str, Any]:
     suite = {g.name: {"title": g.title, "cases": [
         {"case": s.name, "env_kwargs": _plain(s.env_kwargs), "seed": s.seed,
          "randomised": s.randomised} for s in g.scenarios]} for g in ev.groups}
-    return _finite({
+    return json_safe({
         "results": [r.to_dict() for r in ev.results],
         "suite": suite,
         "episodes": ev.episodes,

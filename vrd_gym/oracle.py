@@ -72,6 +72,7 @@ import numpy as np
 from .baselines import Policy
 from .envs import _step as S
 from .envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT, EnvConfig
+from .jsonsafe import json_safe
 from .params import SPRING_MODELS, LanderParams
 from .simulation import LanderBatch, SimulationError
 
@@ -512,7 +513,7 @@ class OracleResult:
         d = asdict(self)
         d["actions"] = self.actions.tolist()
         d.pop("from_cache")
-        return _finite(d)
+        return json_safe(d)
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> OracleResult:
@@ -520,21 +521,6 @@ class OracleResult:
         d["actions"] = np.asarray(d["actions"], dtype=np.float64).reshape(-1, 2)
         d["info"] = {k: (math.nan if v is None else v) for k, v in d["info"].items()}
         return cls(**d, from_cache=True)
-
-
-def _finite(obj: Any) -> Any:
-    """JSON has no NaN: undefined values become null."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 # ======================================================================= the cache ==
@@ -963,7 +949,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{np.mean([o['generations'] for o in fresh]):.1f} generations, within 1e-3 of "
               f"the final return after {np.mean([o['converged_generation'] for o in fresh]):.1f}")
     if args.json:
-        Path(args.json).write_text(json.dumps(_finite(out), indent=1) + "\n")
+        Path(args.json).write_text(json.dumps(json_safe(out), indent=1) + "\n")
     return 0
 
 
