@@ -2,9 +2,10 @@
 
 Seriani, "A New Mechanism for Soft Landing in Robotic Space Exploration": Table 2 (the reference
 design), Table 4 (the iso-energetic comparison of the springs, Eqs 34-36), Figures 6, 8, 9, 10,
-11 and 12, and the design optimisation of Eqs 31-33. A further section (``rollouts``) drives any
-set of semi-active policies on :class:`vrd_gym.simulation.LanderBatch` and draws their time
-histories and metric maps.
+11 and 12, and the design optimisation of Eqs 31-33. A further section (``rollouts``) runs the
+environment's policies (passive baselines, heuristic controllers, shipped agents) with
+:func:`vrd_gym.evaluation.run_episodes` and draws their time histories and metric maps over the
+Table 5 grids.
 
 Run::
 
@@ -21,21 +22,20 @@ the paper's, with the deviation and, for each number that does not reproduce, th
 (Eqs 35-36: lambda_1 and the drop height of every configuration, so that its E_d and Y_d equal
 the reference's).
 
-Policies for the ``rollouts`` section are callables ``policy(obs, info) -> (damping, ratchet)``
-evaluated on the whole batch at every control step: ``obs`` is a dict of arrays of shape (N,)
-(``time_s`` since touchdown, ``y_m``, ``vy_m_s``, ``phi_rad``, ``vphi_rad_s``, ``acc_m_s2`` the
-kinematic deceleration of the last substep, ``ground_force_N``), ``info`` a dict with
-``inverted`` (N,) bool (the chassis has stopped moving down), ``params`` (the N
-:class:`~vrd_gym.params.LanderParams`), ``control_dt_s`` and ``step``. The return values are
-hinge damping [N m s/rad] and ratchet engagement, each a scalar or an (N,) array. Add policies
-with ``--policy NAME=module:attribute`` (the attribute is a policy or a zero-argument factory).
+Policies for the ``rollouts`` section are :class:`vrd_gym.baselines.Policy` objects acting on the
+environment's observations, named as :func:`vrd_gym.evaluation.resolve_policies` takes them:
+``--policies passive-vrd,skyhook-ratchet,ppo`` (baselines, heuristics, shipped agents of
+``agents/pretrained``, model files, the groups ``all``, ``baselines``, ``heuristics``,
+``agents``) or a policy of your own as ``module:attribute`` (a Policy or a zero-argument factory
+of one). By default: :data:`DEFAULT_ROLLOUT_POLICIES` and every shipped agent (skipped, with a
+note in the report, if stable-baselines3 or the agent files are missing).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import importlib
+import importlib.util
 import json
 import math
 import shutil
@@ -50,21 +50,22 @@ from typing import Any
 import numpy as np
 from scipy import optimize
 
-from vrd_gym.params import GRAVITY_PRESETS, LanderParams
+from vrd_gym.baselines import Policy
+from vrd_gym.evaluation import load_agent, resolve_policies, run_episodes, shipped_agents
+from vrd_gym.params import LanderParams
 from vrd_gym.physics import kernel as K
 from vrd_gym.physics.model import TableSet, pack
 from vrd_gym.physics.synthesis import synthesize
-from vrd_gym.simulation import DEFAULT_SIM_DT, LanderBatch, simulate_batch, simulate_drop
+from vrd_gym.simulation import DEFAULT_SIM_DT, simulate_batch, simulate_drop
 
 from . import paper_values as PV
 
 __all__ = [
+    "DEFAULT_ROLLOUT_POLICIES",
     "SECTIONS",
-    "PassiveDamping",
-    "RatchetAtInversion",
     "Settings",
     "main",
-    "rollout",
+    "rollout_policies",
     "run",
 ]
 
@@ -115,11 +116,9 @@ class Settings:
     de_popsize: int
     de_maxiter: int
     seed: int
-    rollout_control_dt_s: float
-    rollout_duration_s: float
-    rollout_history_duration_s: float
-    rollout_mass_gravity_shape: tuple[int, int]
-    rollout_ground_shape: tuple[int, int]
+    rollout_history_duration_s: float  # time window of the rollouts' time-history figure
+    rollout_mass_gravity_shape: tuple[int, int]  # (n_m, n_g) of the rollouts' maps
+    rollout_ground_shape: tuple[int, int]  # (n_k, n_mu) of the rollouts' maps
 
     @staticmethod
     def table5_shapes() -> tuple[tuple[int, int], tuple[int, int]]:
@@ -136,9 +135,9 @@ class Settings:
         return cls(
             quick=False, sim_dt=DEFAULT_SIM_DT, fit_duration_s=0.4, table_duration_s=1.0,
             history_duration_s=0.3, map_duration_s=0.4, mass_gravity_shape=mg, ground_shape=gr,
-            chunk=4096, de_popsize=10, de_maxiter=40, seed=seed, rollout_control_dt_s=1e-3,
-            rollout_duration_s=1.0, rollout_history_duration_s=0.6,
-            rollout_mass_gravity_shape=mg, rollout_ground_shape=gr,
+            chunk=4096, de_popsize=10, de_maxiter=40, seed=seed,
+            rollout_history_duration_s=0.5, rollout_mass_gravity_shape=(15, 12),
+            rollout_ground_shape=(12, 12),
         )
 
     @classmethod
@@ -147,8 +146,8 @@ class Settings:
             quick=True, sim_dt=1e-4, fit_duration_s=0.3, table_duration_s=0.8,
             history_duration_s=0.25, map_duration_s=0.3, mass_gravity_shape=(16, 10),
             ground_shape=(10, 10), chunk=4096, de_popsize=4, de_maxiter=3, seed=seed,
-            rollout_control_dt_s=2e-3, rollout_duration_s=0.6, rollout_history_duration_s=0.4,
-            rollout_mass_gravity_shape=(8, 6), rollout_ground_shape=(6, 6),
+            rollout_history_duration_s=0.4, rollout_mass_gravity_shape=(5, 4),
+            rollout_ground_shape=(4, 4),
         )
 
 
@@ -323,7 +322,8 @@ class Context:
     settings: Settings
     out: Path
     progress: _Progress
-    policies: dict[str, Callable] = field(default_factory=dict)
+    policies: list[Policy] = field(default_factory=list)  # the rollouts section's
+    policy_notes: list[str] = field(default_factory=list)  # agents skipped, and why
     report: dict[str, str] = field(default_factory=dict)
     data: dict[str, Any] = field(default_factory=dict)
     comparisons: list[Comparison] = field(default_factory=list)
@@ -1656,234 +1656,302 @@ def section_optimisation(ctx: Context) -> None:
 
 
 # =========================================================================== rollouts ==
-class PassiveDamping:
-    """Constant hinge damping, ratchet never engaged (the paper's passive lander)."""
+#: The rollouts section's policies when none is given (every shipped agent is added to them).
+DEFAULT_ROLLOUT_POLICIES: tuple[str, ...] = (
+    "passive-vrd", "passive-linear", "ratchet-at-inversion", "constant-force", "skyhook-ratchet",
+)
 
-    def __init__(self, damping_Nms_per_rad: float = BASE.hinge_damping_Nms_per_rad):
-        self.c = float(damping_Nms_per_rad)
+#: Where the rollouts section looks for shipped agents (the repository's agents/pretrained).
+AGENTS_DIR = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
 
-    def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any]):
-        return self.c, False
+#: Seed of every rollout episode (nothing is drawn in them: the seed only fixes the env's reset).
+ROLLOUT_SEED = 0
 
-
-class RatchetAtInversion:
-    """Constant hinge damping; the ratchet engages at the inversion point and stays engaged
-    (the one-way mechanism the Discussion proposes against the rebound)."""
-
-    def __init__(self, damping_Nms_per_rad: float = BASE.hinge_damping_Nms_per_rad):
-        self.c = float(damping_Nms_per_rad)
-
-    def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any]):
-        return self.c, info["inverted"]
+#: The last-step info entries kept for the rollouts' maps.
+_MAP_KEYS = ("peak_over_best", "peak_deceleration", "rebound_height", "bottomed_out", "crashed",
+             "settled", "episode_return")
 
 
-BUILTIN_POLICIES: dict[str, Callable[[], Callable]] = {
-    "passive": PassiveDamping,
-    "ratchet-at-inversion": RatchetAtInversion,
-}
+def rollout_policies(spec: str | Sequence[str] | None = None) -> tuple[list[Policy], list[str]]:
+    """The rollouts section's policies and notes on what was skipped.
+
+    ``spec`` (names as :func:`vrd_gym.evaluation.resolve_policies` takes them, with the shipped
+    agents of :data:`AGENTS_DIR`) must resolve entirely; ValueError otherwise. None is
+    :data:`DEFAULT_ROLLOUT_POLICIES` plus every shipped agent that loads: an agent is skipped,
+    with a note, when stable-baselines3 is missing or its files do not load.
+    """
+    if spec is not None:
+        try:
+            return resolve_policies(spec, AGENTS_DIR), []
+        except (ValueError, ImportError) as exc:
+            raise ValueError(f"--policies: {exc}") from None
+    policies = resolve_policies(DEFAULT_ROLLOUT_POLICIES, None)
+    agents = shipped_agents(AGENTS_DIR)
+    if not agents:
+        return policies, ["no shipped agent found in agents/pretrained"]
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return policies, [f"shipped agents skipped ({', '.join(agents)}): stable-baselines3 is "
+                          "not installed"]
+    notes = []
+    for name, path in agents.items():
+        try:
+            policies.append(load_agent(path, name))
+        except Exception as exc:  # noqa: BLE001 - a broken agent must not stop the reproduction
+            notes.append(f"agent {name} skipped: {type(exc).__name__}: {exc}")
+    return policies, notes
 
 
-def _load_policy(spec: str) -> tuple[str, Callable]:
-    """``NAME=module:attribute``: a policy, or a zero-argument factory of one."""
-    name, _, target = spec.partition("=")
-    if not target or ":" not in target:
-        raise ValueError(f"--policy expects NAME=module:attribute; got {spec!r}")
-    mod, _, attr = target.partition(":")
-    obj = getattr(importlib.import_module(mod), attr)
-    if isinstance(obj, type):
-        obj = obj()
-    return name, obj
-
-
-def rollout(params: Sequence[LanderParams], policy: Callable, *, sim_dt: float,
-            control_dt: float, duration_s: float, record: bool = False,
-            advance: Callable | None = None) -> dict[str, Any]:
-    """Drive ``policy`` on a batch from touchdown; returns the metrics and, if asked, histories
-    (arrays of shape (steps + 1, N): time, acceleration, leg angle, damping, ratchet, height)."""
-    batch = LanderBatch(list(params), sim_dt)
-    n = batch.n
-    sub = max(1, int(round(control_dt / sim_dt)))
-    steps = max(1, int(round(duration_s / (sub * sim_dt))))
-    col = K.ACC
-    hist: dict[str, list[np.ndarray]] = {k: [] for k in
-                                         ("t", "acc", "phi", "damping", "ratchet", "y")}
-    plist = list(params)
-    for k in range(steps):
-        st, acc = batch.state, batch.acc
-        obs = {"time_s": acc[:, col["t"]].copy(), "y_m": st[:, 0].copy(), "vy_m_s": st[:, 1].copy(),
-               "phi_rad": st[:, 2].copy(), "vphi_rad_s": st[:, 3].copy(),
-               "acc_m_s2": acc[:, col["acc"]].copy(), "ground_force_N": acc[:, col["fn"]].copy()}
-        info = {"inverted": acc[:, col["inverted"]] != 0.0, "params": plist,
-                "control_dt_s": sub * sim_dt, "step": k}
-        c, r = policy(obs, info)
-        c = np.broadcast_to(np.asarray(c, dtype=float), (n,)).astype(float)
-        r = np.broadcast_to(np.asarray(r, dtype=bool), (n,)).copy()
-        if record:
-            if k == 0:
-                for key, v in (("t", obs["time_s"]), ("acc", obs["acc_m_s2"]),
-                               ("phi", obs["phi_rad"]), ("y", obs["y_m"])):
-                    hist[key].append(v)
-            hist["damping"].append(c.copy())
-            hist["ratchet"].append(r.copy())
-        batch.step(c, r, sub)
-        if record:
-            hist["t"].append(batch.acc[:, col["t"]].copy())
-            hist["acc"].append(batch.acc[:, col["acc"]].copy())
-            hist["phi"].append(batch.state[:, 2].copy())
-            hist["y"].append(batch.state[:, 0].copy())
-        if advance is not None:
-            advance(1)
-    batch.check_finite()
-    out: dict[str, Any] = {"metrics": batch.all_metrics()}
-    if record:
-        for key in ("damping", "ratchet"):
-            hist[key].append(hist[key][-1])
-        out.update({k: np.array(v) for k, v in hist.items()})
-    return out
-
-
-def _scenarios(ref_params: LanderParams) -> list[tuple[str, LanderParams]]:
+def _rollout_scenarios(ref: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """The time-history scenarios: a title and the environment arguments of each."""
     return [
-        ("nominal (reference drop)", ref_params),
-        ("Table 2 drop, H = 0.5 m", ref_params.replace(drop_height_m=BASE.drop_height_m)),
-        ("Mars gravity", ref_params.replace(gravity_m_s2=GRAVITY_PRESETS["mars"])),
-        ("heavy lander, m = 1.4 kg", ref_params.replace(lander_mass_kg=1.4)),
-        ("stiff rough ground", ref_params.replace(ground_stiffness_N_per_m=8000.0,
-                                                  ground_friction=0.6)),
+        ("nominal drop (Table 2, H = 0.5 m)", {}),
+        (f"reference drop, H* = {ref['H_star']:.3f} m",
+         {"domain": {"drop_height_m": float(ref["H_star"])}}),
+        ("Mars gravity", {"domain": {"gravity_m_s2": "mars"}}),
+        ("heavy lander, m = 1.4 kg", {"domain": {"lander_mass_kg": 1.4}}),
+        ("stiff rough ground, k = 8000 N/m, μ = 0.4",  # below the friction lock (0.577)
+         {"domain": {"ground_stiffness_N_per_m": 8000.0, "ground_friction": 0.4}}),
     ]
 
 
-def section_rollouts(ctx: Context) -> None:
+def _one_episode(policy: Policy, env_kwargs: dict[str, Any], record: bool = False):
+    """One landing (every rollout is deterministic: nothing drawn, no sensor noise)."""
+    return run_episodes(policy, 1, seed=ROLLOUT_SEED, env_kwargs=env_kwargs, record=record)
+
+
+def _rollout_map(policy: Policy, xname: str, yname: str, xs: np.ndarray, ys: np.ndarray,
+                 advance: Callable) -> dict[str, np.ndarray]:
+    """One landing per grid point (the domain fixes both parameters); arrays (len(ys), len(xs))."""
+    infos = []
+    for y in ys:
+        for x in xs:
+            infos.append(_one_episode(policy, {"domain": {xname: float(x), yname: float(y)}})
+                         .infos[0])
+            advance(1)
+    shp = (len(ys), len(xs))
+    return {k: np.array([float(i[k]) for i in infos]).reshape(shp) for k in _MAP_KEYS}
+
+
+def _safe_description(text: str) -> str:
+    return text.replace(str(AGENTS_DIR.parents[1]) + "/", "")
+
+
+def _time_history_figure(ctx: Context, scen: list[tuple[str, dict[str, Any]]],
+                         runs: dict[tuple[str, str], Any], names: list[str]) -> str:
     plt = _plt()
     import matplotlib as mpl
 
-    ref = reference(ctx)
-    s = ctx.settings
-    policies = ctx.policies or {k: f() for k, f in BUILTIN_POLICIES.items()}
-    scen = _scenarios(ref["params"])
-    hist: dict[str, dict[str, Any]] = {}
-    steps = int(round(s.rollout_history_duration_s / s.rollout_control_dt_s))
-    with ctx.progress.task("rollouts: time histories", steps * len(policies)) as adv:
-        for name, pol in policies.items():
-            hist[name] = rollout([p for _, p in scen], pol, sim_dt=s.sim_dt,
-                                 control_dt=s.rollout_control_dt_s,
-                                 duration_s=s.rollout_history_duration_s, record=True, advance=adv)
-    fig, axes = plt.subplots(4, len(scen), figsize=(2.6 * len(scen), 7.6), sharex=True,
-                             sharey="row")
+    window = ctx.settings.rollout_history_duration_s
+    n = len(scen)
+    fig, axes = plt.subplots(4, n, figsize=(3.1 * n, 9.2), sharex=True, sharey="row",
+                             squeeze=False, layout="constrained")
     colors = mpl.colormaps["tab10"]
-    summary = []
-    for j, (sname, p) in enumerate(scen):
-        for i_pol, (pname, h) in enumerate(hist.items()):
-            col = colors(i_pol)
-            t = h["t"][:, j]
-            axes[0, j].plot(t, h["acc"][:, j], color=col, lw=0.9, label=pname)
-            axes[1, j].plot(t, np.degrees(h["phi"][:, j]), color=col, lw=1.1, label=pname)
-            axes[2, j].step(t, h["damping"][:, j], where="post", color=col, lw=1.1, label=pname)
-            axes[3, j].step(t, h["ratchet"][:, j].astype(float) + 0.04 * i_pol, where="post",
-                            color=col, lw=1.1, label=pname)
-            m = h["metrics"][j]
-            summary.append({"scenario": sname, "policy": pname,
-                            "peak_deceleration": m.peak_deceleration,
-                            "peak_deceleration_stroke": m.peak_deceleration_stroke,
-                            "rebound_height": m.rebound_height, "bottomed_out": m.bottomed_out,
-                            "crashed": m.crashed, "best_possible": m.best_possible_deceleration})
-        axes[0, j].axhline(p.best_possible_deceleration_m_s2, color="red", lw=1.0, ls="--",
-                           label="theoretical best v²/(2Y_d)")
-        axes[1, j].axhline(math.degrees(p.stroke_angle_rad), color="grey", lw=0.8, ls=":",
-                           label="full stroke Δβ")
+    bests = [runs[(sname, names[0])].infos[0]["best_possible_deceleration"] for sname, _ in scen]
+    top_acc = 5.0 * max(bests)  # the axis' top: the first milliseconds' leg strike goes far above
+    for j, (sname, _) in enumerate(scen):
+        off_scale = []
+        for i_pol, pname in enumerate(names):
+            b = runs[(sname, pname)]
+            h = {k: v[:, 0] for k, v in b.histories.items()}
+            keep = np.isfinite(h["t"]) & (h["t"] <= window + 1e-9)
+            t = h["t"][keep]
+            col = colors(i_pol % 10)
+            ls = "-" if i_pol < 10 else "--"
+            axes[0, j].plot(t, h["acc"][keep], color=col, lw=0.9, ls=ls, label=pname)
+            axes[1, j].plot(t, np.degrees(h["theta"][keep]), color=col, lw=1.1, ls=ls)
+            axes[2, j].step(t, h["damping"][keep], where="post", color=col, lw=1.1, ls=ls)
+            axes[3, j].step(t, h["ratchet"][keep] + 0.03 * i_pol, where="post", color=col,
+                            lw=1.1, ls=ls)
+            peak = float(np.nanmax(np.abs(h["acc"][keep]))) if keep.any() else 0.0
+            if peak > top_acc:
+                off_scale.append(peak)
+        axes[0, j].axhline(bests[j], color="red", lw=1.2, ls="--",
+                           label="best possible deceleration v²/(2Y_avail)" if j == 0 else None)
+        if off_scale:
+            axes[0, j].text(0.98, 0.96, f"off scale: |ÿ_G| up to {max(off_scale):.0f} m/s²",
+                            transform=axes[0, j].transAxes, ha="right", va="top", fontsize=7.5,
+                            bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
         axes[0, j].set_title(sname)
         axes[3, j].set_xlabel("time since touchdown [s]")
-    axes[0, 0].set_ylabel("deceleration ÿ_G [m/s²]")
-    axes[1, 0].set_ylabel("leg deflection φ [deg]")
-    top_c = max(float(np.max(h["damping"])) for h in hist.values())
-    axes[2, 0].set_ylim(0.0, 1.3 * top_c if top_c > 0 else 1.0)
-    axes[2, 0].set_ylabel("damping command [N m s/rad]")
-    axes[3, 0].set_ylabel("ratchet engaged [0/1]")
-    axes[0, 0].legend(loc="upper right")
-    axes[1, 0].legend(loc="lower right")
-    fig.suptitle("Scripted rollouts: time histories per policy", y=1.0)
-    f_hist = ctx.save_fig(fig, "rollouts_time_histories.png")
+        axes[3, j].set_xlim(0.0, window)
+    axes[0, 0].set_ylim(-0.4 * top_acc, top_acc)
+    axes[0, 0].set_ylabel("deceleration ÿ_G [m/s²]\n(chassis, up > 0)")
+    axes[1, 0].set_ylabel("leg angle θ [deg]\n(to the horizontal)")
+    axes[2, 0].set_ylabel("hinge damping\nin force [N m s/rad]")
+    axes[3, 0].set_ylabel("ratchet engaged [0/1]\n(offset per policy)")
+    axes[3, 0].set_yticks([0, 1])
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5),
+               fontsize=8.5, frameon=False)
+    fig.suptitle("Rollouts of the environment's policies: time histories (one landing each)")
+    return ctx.save_fig(fig, "rollouts_time_histories.png")
+
+
+def _map_figure(ctx: Context, gname: str, title: str, xs: np.ndarray, ys: np.ndarray,
+                xlabel: str, ylabel: str, res: dict[str, dict[str, np.ndarray]]) -> str:
+    plt = _plt()
+    import matplotlib as mpl
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.patches import Rectangle
+
+    def edges(c: np.ndarray) -> np.ndarray:  # cell edges of the "nearest" shading
+        mid = 0.5 * (c[1:] + c[:-1])
+        return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+    xe, ye = edges(xs), edges(ys)
+
+    names = list(res)
+    metrics = (("peak_over_best", "peak deceleration / best possible [-]"),
+               ("rebound_height", "rebound height [m]"))
+    fig, axes = plt.subplots(len(names), 2, figsize=(9.4, 2.5 * len(names) + 1.4),
+                             squeeze=False, sharex=True, sharey=True, layout="constrained")
+    cmap = mpl.colormaps["viridis"].copy()
+    cmap.set_bad("lightgrey")
+    for jj, (metric, label) in enumerate(metrics):
+        vals = {p: np.where(d["crashed"] > 0, np.nan, d[metric]) for p, d in res.items()}
+        finite = np.concatenate([v[np.isfinite(v)] for v in vals.values()] + [np.zeros(0)])
+        if metric == "peak_over_best":
+            lo = float(finite.min()) if finite.size else 1.0
+            hi = float(finite.max()) if finite.size else 10.0
+            norm = LogNorm(max(lo, 1e-3), max(hi, 1.01 * max(lo, 1e-3)))
+        else:
+            hi = float(finite.max()) if finite.size else 1.0
+            norm = Normalize(0.0, hi if hi > 0 else 1.0)
+        im = None
+        for i, pname in enumerate(names):
+            ax = axes[i, jj]
+            im = ax.pcolormesh(xs, ys, vals[pname], cmap=cmap, norm=norm, shading="nearest")
+            for j2, i2 in zip(*np.nonzero(res[pname]["bottomed_out"])):
+                ax.add_patch(Rectangle((xe[i2], ye[j2]), xe[i2 + 1] - xe[i2], ye[j2 + 1] - ye[j2],
+                                       facecolor="none", edgecolor="black", hatch="///", lw=0.0))
+            ax.set_title(f"{pname}: {label.split(' [')[0]}")
+            ax.grid(False)
+            if i == len(names) - 1:
+                ax.set_xlabel(xlabel)
+            if jj == 0:
+                ax.set_ylabel(ylabel)
+        cb = fig.colorbar(im, ax=axes[:, jj], location="bottom", shrink=0.85, aspect=35,
+                          label=label, pad=0.01)
+        if metric == "peak_over_best":
+            ticks = [t for t in (1, 1.5, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100)
+                     if norm.vmin <= t <= norm.vmax]
+            cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+            cb.minorticks_off()
+    fig.suptitle(f"Rollouts over {title} ({len(xs)} × {len(ys)} grid, H = 0.5 m, one landing "
+                 "per point)\ngrey: the chassis reaches the ground; hatched: the leg passes its "
+                 "full stroke (bottomed out); shared colour scales")
+    return ctx.save_fig(fig, f"rollouts_maps_{gname}.png")
+
+
+def section_rollouts(ctx: Context) -> None:
+    ref = reference(ctx)
+    s = ctx.settings
+    policies = ctx.policies
+    names = [p.name for p in policies]
+    scen = _rollout_scenarios(ref)
+    runs: dict[tuple[str, str], Any] = {}
+    with ctx.progress.task("rollouts: time histories", len(scen) * len(policies)) as adv:
+        for sname, kwargs in scen:
+            for pol in policies:
+                runs[(sname, pol.name)] = _one_episode(pol, kwargs, record=True)
+                adv()
+    f_hist = _time_history_figure(ctx, scen, runs, names)
+    summary = []
+    for sname, _ in scen:
+        for pname in names:
+            m = runs[(sname, pname)].infos[0]
+            summary.append({"scenario": sname, "policy": pname,
+                            **{k: m[k] for k in ("peak_deceleration", "best_possible_deceleration",
+                                                 "peak_over_best", "rebound_height",
+                                                 "bottomed_out", "crashed", "settled",
+                                                 "duration", "episode_return")}})
     ctx.save_csv("rollouts_summary.csv", summary)
 
-    grids = [("mass_gravity", "lander_mass_kg", "gravity_m_s2", s.rollout_mass_gravity_shape,
-              "lander mass m [kg]", "gravity g [m/s²]"),
-             ("stiffness_friction", "ground_stiffness_N_per_m", "ground_friction",
-              s.rollout_ground_shape, "ground stiffness k_gd [N/m]", "ground friction μ_gd [-]")]
+    grids = [("mass_gravity", "the Table 5 lander mass × gravity", "lander_mass_kg",
+              "gravity_m_s2", s.rollout_mass_gravity_shape, "lander mass m [kg]",
+              "gravity g [m/s²]"),
+             ("stiffness_friction", "the Table 5 ground stiffness × friction",
+              "ground_stiffness_N_per_m", "ground_friction", s.rollout_ground_shape,
+              "ground stiffness k_gd [N/m]", "ground friction μ_gd [-]")]
     map_files = []
     map_data: dict[str, Any] = {}
-    for gname, xn, yn, shape, xl, yl in grids:
+    for gname, title, xn, yn, shape, xl, yl in grids:
         xs, ys = _grid(xn, shape[0]), _grid(yn, shape[1])
-        params = [ref["params"].replace(**{xn: float(x), yn: float(y)}) for y in ys for x in xs]
-        res = {}
-        n_steps = int(round(s.rollout_duration_s / s.rollout_control_dt_s))
-        for pname, pol in policies.items():
-            with ctx.progress.task(f"rollout maps: {gname}, {pname}", n_steps) as adv:
-                ms = rollout(params, pol, sim_dt=s.sim_dt, control_dt=s.rollout_control_dt_s,
-                             duration_s=s.rollout_duration_s, advance=adv)["metrics"]
-            shp = (len(ys), len(xs))
-            res[pname] = {
-                "peak": np.array([m.peak_deceleration for m in ms]).reshape(shp),
-                "rebound": np.array([m.rebound_height for m in ms]).reshape(shp),
-                "crashed": np.array([m.crashed for m in ms]).reshape(shp),
-                "bottomed": np.array([m.bottomed_out for m in ms]).reshape(shp),
-            }
-        fig, axes = plt.subplots(len(res), 2, figsize=(9.0, 3.3 * len(res)), squeeze=False,
-                                 layout="constrained")
+        res: dict[str, dict[str, np.ndarray]] = {}
+        with ctx.progress.task(f"rollouts: maps over {gname}",
+                               len(xs) * len(ys) * len(policies)) as adv:
+            for pol in policies:
+                res[pol.name] = _rollout_map(pol, xn, yn, xs, ys, adv)
+        map_files.append(_map_figure(ctx, gname, title, xs, ys, xl, yl, res))
         rows_csv = []
-        for i, (pname, d) in enumerate(res.items()):
-            for jj, (metric, label) in enumerate((("peak", "max deceleration ÿ_G,max [m/s²]"),
-                                                  ("rebound", "rebound height [m]"))):
-                ax = axes[i, jj]
-                vals = np.where(d["crashed"], np.nan, d[metric])
-                cmap = mpl.colormaps["viridis"].copy()
-                cmap.set_bad("lightgrey")
-                im = ax.pcolormesh(xs, ys, vals, cmap=cmap, shading="nearest")
-                if d["bottomed"].any() and not d["bottomed"].all() and min(shape) > 1:
-                    ax.contour(xs, ys, d["bottomed"].astype(float), levels=[0.5],
-                               colors="white", linewidths=1.2, linestyles="--")
-                fig.colorbar(im, ax=ax, label=label)
-                ax.set_xlabel(xl)
-                ax.set_ylabel(yl)
-                ax.set_title(f"{pname}: {label.split(' [')[0]}")
-                ax.grid(False)
+        for pname, d in res.items():
             for j2, y in enumerate(ys):
                 for i2, x in enumerate(xs):
                     rows_csv.append({"policy": pname, xn: float(x), yn: float(y),
-                                     "peak_deceleration": float(d["peak"][j2, i2]),
-                                     "rebound_height": float(d["rebound"][j2, i2]),
-                                     "crashed": bool(d["crashed"][j2, i2]),
-                                     "bottomed_out": bool(d["bottomed"][j2, i2])})
-        fig.suptitle(f"Scripted rollouts: metric maps over the Table 5 domain ({len(xs)}×"
-                     f"{len(ys)})\ngrey: chassis reaches the ground; dashed: leg past its stroke; "
-                     f"rebound within {_num(s.rollout_duration_s)} s of touchdown")
-        map_files.append(ctx.save_fig(fig, f"rollouts_maps_{gname}.png"))
+                                     **{k: (bool(d[k][j2, i2]) if k in ("bottomed_out", "crashed",
+                                                                         "settled")
+                                            else float(d[k][j2, i2])) for k in _MAP_KEYS}})
         ctx.save_csv(f"rollouts_maps_{gname}.csv", rows_csv)
-        map_data[gname] = {p: {"mean_peak": float(np.nanmean(np.where(d["crashed"], np.nan, d["peak"]))),
-                               "mean_rebound": float(np.nanmean(np.where(d["crashed"], np.nan, d["rebound"]))),
-                               "crashed": int(d["crashed"].sum())} for p, d in res.items()}
-    ctx.data["rollouts"] = {"policies": list(policies), "summary": summary, "maps": map_data,
+
+        def mean_ok(d: dict[str, np.ndarray], key: str) -> float:
+            v = d[key][d["crashed"] == 0]
+            return float(v.mean()) if v.size else math.nan
+
+        map_data[gname] = {
+            "shape": [len(xs), len(ys)], "x": xn, "y": yn,
+            "policies": {p: {"mean_peak_over_best": mean_ok(d, "peak_over_best"),
+                             "mean_rebound_height": mean_ok(d, "rebound_height"),
+                             "mean_return": float(d["episode_return"].mean()),
+                             "bottomed_out": int(d["bottomed_out"].sum()),
+                             "crashed": int(d["crashed"].sum())} for p, d in res.items()},
+        }
+    n_map = sum(v["shape"][0] * v["shape"][1] for v in map_data.values())
+    ctx.data["rollouts"] = {"policies": names, "notes": list(ctx.policy_notes),
+                            "scenarios": [sname for sname, _ in scen], "summary": summary,
+                            "maps": map_data, "episodes": (len(scen) + n_map) * len(policies),
                             "files": [f_hist] + map_files}
+
+    pol_rows = [[f"`{p.name}`", p.kind, _safe_description(p.description)] for p in policies]
     sum_rows = [[r["scenario"], r["policy"], _num(r["peak_deceleration"]),
-                 _num(r["rebound_height"]), _num(r["bottomed_out"]), _num(r["crashed"])]
-                for r in summary]
+                 _num(r["peak_over_best"], 3), _num(r["rebound_height"]),
+                 "yes" if r["bottomed_out"] else "no", "yes" if r["crashed"] else "no",
+                 "yes" if r["settled"] else "no", _num(r["episode_return"], 3)] for r in summary]
+    map_rows = [[g, p, _num(v["mean_peak_over_best"], 3), _num(v["mean_rebound_height"]),
+                 _num(v["mean_return"], 3), f"{v['bottomed_out']} / {d['shape'][0] * d['shape'][1]}",
+                 f"{v['crashed']} / {d['shape'][0] * d['shape'][1]}"]
+                for g, d in map_data.items() for p, v in d["policies"].items()]
+    (mx, my), (kx, ky) = (map_data[g]["shape"] for g in ("mass_gravity", "stiffness_friction"))
+    notes = [f"Skipped: {n}." for n in ctx.policy_notes]
     ctx.report["rollouts"] = "\n".join([
-        "## Scripted rollouts of policies",
+        "## Policy rollouts",
         "",
-        "Policies are driven on `LanderBatch` from touchdown with a control step of "
-        f"{_num(s.rollout_control_dt_s * 1e3)} ms: `policy(obs, info) -> (damping [N m s/rad], "
-        "ratchet)`. Built in: `passive` (constant hinge damping c of Table 2, no ratchet) and "
-        "`ratchet-at-inversion` (the same damping, the ratchet engaged from the inversion point "
-        "on). Further policies: `--policy NAME=module:attribute`.",
+        f"{len(policies)} policies of the environment (`vrd_gym/VRDLander-v0`), run with "
+        "`vrd_gym.evaluation.run_episodes` on the vector environment at its own control and "
+        "integrator steps (an agent's own training settings where its run sets them). Every "
+        "rollout is deterministic (nothing drawn, no sensor noise), so each case is one landing "
+        f"(seed {ROLLOUT_SEED}); an episode ends when the lander settles or at the 1.5 s limit. "
+        f"Time histories: {len(scen)} scenarios (Table 2 at H = 0.5 m but for what each names) × "
+        f"{len(policies)} policies = {len(scen) * len(policies)} landings. Maps: the Table 5 ranges of lander mass × gravity "
+        f"on a {mx} × {my} grid and of ground stiffness × friction on a {kx} × {ky} grid (the "
+        "other parameters at Table 2, H = 0.5 m; the environment's domain fixes each point's "
+        f"two values), one landing per point and policy: {n_map * len(policies)} landings. "
+        "Policies: `--policies` (default: "
+        + ", ".join(f"`{n}`" for n in DEFAULT_ROLLOUT_POLICIES) + " and every shipped agent).",
+        "",
+        *([" ".join(notes), ""] if notes else []),
+        _md_table(["policy", "kind", "description"], pol_rows),
         "",
         f"![rollouts]({f_hist})",
         "",
-        _md_table(["scenario", "policy", "ÿ_G,max (run) [m/s²]", "rebound [m]", "bottomed out",
-                   "penetration"], sum_rows),
+        _md_table(["scenario", "policy", "ÿ_G,max [m/s²]", "peak / best possible", "rebound [m]",
+                   "bottomed out", "penetration", "settled", "return"], sum_rows),
         "",
         *[f"![rollout maps]({f})\n" for f in map_files],
-        "Map means over the non-penetrating points: " + "; ".join(
-            f"{g}, {p}: peak {_num(v['mean_peak'])} m/s^2, rebound {_num(v['mean_rebound'])} m, "
-            f"{v['crashed']} penetrating" for g, d in map_data.items() for p, v in d.items()) + ".",
+        "Map means (peak / best possible and rebound over the points where the chassis does not "
+        "reach the ground; return over every point):",
+        "",
+        _md_table(["grid", "policy", "mean peak / best", "mean rebound [m]", "mean return",
+                   "bottomed out", "penetration"], map_rows),
         "",
     ])
 
@@ -2019,20 +2087,25 @@ def _write_report(ctx: Context, sections: Sequence[str], wall_s: float, argv: Se
 # ================================================================================ main ==
 def run(sections: Sequence[str] | None = None, out: str | Path = "results/reproduction", *,
         quick: bool = False, seed: int = 1, progress: bool = True,
-        policies: dict[str, Callable] | None = None,
+        policies: str | Sequence[str] | None = None,
         argv: Sequence[str] = ()) -> dict[str, Any]:
-    """Run the reproduction; returns the JSON-able result (also written to results.json)."""
+    """Run the reproduction; returns the JSON-able result (also written to results.json).
+
+    ``policies``: the rollouts section's policies (see :func:`rollout_policies`; None for its
+    default set); resolved before any section runs, so that a bad name fails at once.
+    """
     sections = list(SECTIONS if not sections else sections)
     unknown = [s for s in sections if s not in SECTIONS]
     if unknown:
         raise ValueError(f"unknown section(s) {', '.join(unknown)}; valid: {', '.join(SECTIONS)}")
     sections = [s for s in SECTIONS if s in sections]
     settings = Settings.coarse(seed) if quick else Settings.full(seed)
+    pols, notes = rollout_policies(policies) if "rollouts" in sections else ([], [])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with _Progress(progress) as prog:
-        ctx = Context(settings, out, prog, policies=dict(policies or {}))
+        ctx = Context(settings, out, prog, policies=pols, policy_notes=notes)
         for name in sections:
             ts = time.perf_counter()
             _SECTION_FUNCS[name](ctx)
@@ -2072,16 +2145,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="coarse grids and step (under a minute)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the optimiser (default 1)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
-    ap.add_argument("--policy", action="append", default=[], metavar="NAME=module:attribute",
-                    help="a policy for the rollouts section (repeatable; replaces the built-ins)")
+    ap.add_argument("--policies", default=None, metavar="LIST",
+                    help="comma-separated policies of the rollouts section: baseline, heuristic "
+                         "or shipped-agent names, model files, all, baselines, heuristics, "
+                         "agents, or module:attribute (default: "
+                         + ",".join(DEFAULT_ROLLOUT_POLICIES) + " and every shipped agent)")
     ap.add_argument("--sample-figures", metavar="DIR", default=None,
                     help="also copy the README's sample figures into DIR")
     args = ap.parse_args(argv)
     sections = [s.strip() for s in args.only.split(",") if s.strip()]
-    policies = dict(_load_policy(p) for p in args.policy)
     try:
         result = run(sections or None, args.out, quick=args.quick, seed=args.seed,
-                     progress=not args.no_progress, policies=policies, argv=argv)
+                     progress=not args.no_progress, policies=args.policies, argv=argv)
     except ValueError as exc:
         ap.error(str(exc))
     if args.sample_figures:

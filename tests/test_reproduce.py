@@ -10,12 +10,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from experiments import paper_values as PV
 from experiments import reproduce as R
-from vrd_gym import LanderParams
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -125,7 +123,7 @@ def test_report(quick_run):
     text = (out / "REPORT.md").read_text()
     for heading in ("## How the paper is read", "## Table 2", "## Table 4", "## Figure 6",
                     "## Figure 8", "## Figure 9", "## Figure 10", "## Figure 11", "## Figure 12",
-                    "## The design optimisation", "## Scripted rollouts", "## Which numbers"):
+                    "## The design optimisation", "## Policy rollouts", "## Which numbers"):
         assert heading in text, heading
     for name in result["files"]:
         if name.endswith(".png") and not name.startswith("rollouts_maps"):
@@ -148,23 +146,62 @@ def test_paper_self_checks_flag_the_leg_mass_rows():
         assert not checks[k]["consistent"]
 
 
-def test_rollout_policy_interface():
-    p = LanderParams(drop_height_m=0.3)
-    seen = []
+def test_rollouts_section(quick_run):
+    out, result, _ = quick_run
+    ro = result["rollouts"]
+    names = ro["policies"]
+    # the default set: baselines and heuristics (shipped agents when they load)
+    assert list(R.DEFAULT_ROLLOUT_POLICIES) == names[:len(R.DEFAULT_ROLLOUT_POLICIES)]
+    assert {"passive-vrd", "skyhook-ratchet"} <= set(names)
+    n_scen = len(ro["scenarios"])
+    assert len(ro["summary"]) == n_scen * len(names)
+    s = R.Settings.coarse()
+    shapes = {"mass_gravity": s.rollout_mass_gravity_shape,
+              "stiffness_friction": s.rollout_ground_shape}
+    n_points = sum(a * b for a, b in shapes.values())
+    assert ro["episodes"] == (n_scen + n_points) * len(names)
+    for gname, shape in shapes.items():
+        assert ro["maps"][gname]["shape"] == list(shape)
+        assert set(ro["maps"][gname]["policies"]) == set(names)
+        with (out / f"rollouts_maps_{gname}.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        assert len(rows) == shape[0] * shape[1] * len(names)
+        assert {"policy", "peak_over_best", "rebound_height", "bottomed_out", "crashed",
+                "episode_return"} <= set(rows[0])
+    by = {(r["scenario"], r["policy"]): r for r in ro["summary"]}
+    nominal = ro["scenarios"][0]
+    for name in names:
+        r = by[(nominal, name)]
+        assert r["peak_deceleration"] > 0 and r["peak_over_best"] > 0
+        assert math.isfinite(r["rebound_height"]) and isinstance(r["crashed"], bool)
+    # the ratchet engaged at the inversion point stops the passive VRD's rebound
+    assert by[(nominal, "ratchet-at-inversion")]["rebound_height"] < \
+        0.5 * by[(nominal, "passive-vrd")]["rebound_height"]
+    for f in ro["files"]:
+        assert f in result["files"]
+    text = (out / "REPORT.md").read_text()
+    section = text[text.index("## Policy rollouts"):text.index("## Which numbers")]
+    for name in names:
+        assert f"`{name}`" in section, name
+    assert f"{len(names)} policies" in section
+    for note in ro["notes"]:
+        assert note in section
 
-    def policy(obs, info):
-        seen.append(info["step"])
-        assert obs["phi_rad"].shape == (2,) and info["inverted"].dtype == bool
-        return np.array([0.01, 0.02]), np.zeros(2, dtype=bool)
 
-    out = R.rollout([p, p], policy, sim_dt=1e-4, control_dt=2e-3, duration_s=0.05, record=True)
-    assert seen == list(range(25))
-    assert out["damping"].shape == (26, 2) and np.all(out["damping"][:, 1] == 0.02)
-    assert len(out["metrics"]) == 2
-    passive = R.rollout([p], R.PassiveDamping(), sim_dt=1e-4, control_dt=1e-3,
-                        duration_s=0.5)["metrics"][0]
-    ratchet = R.rollout([p], R.RatchetAtInversion(), sim_dt=1e-4, control_dt=1e-3,
-                        duration_s=0.5)["metrics"][0]
-    assert ratchet.rebound_height < 0.5 * passive.rebound_height
-    assert math.isclose(ratchet.peak_deceleration_stroke, passive.peak_deceleration_stroke,
-                        rel_tol=1e-9)
+def test_rollout_policies_by_name():
+    pols, notes = R.rollout_policies("passive-linear,constant-force")
+    assert [p.name for p in pols] == ["passive-linear", "constant-force"]
+    assert [p.kind for p in pols] == ["passive", "heuristic"] and notes == []
+    mine, _ = R.rollout_policies(["vrd_gym.heuristics:RatchetAtInversion"])
+    assert mine[0].name == "ratchet-at-inversion"
+    with pytest.raises(ValueError, match="--policies: unknown policy 'no-such-policy'"):
+        R.rollout_policies("passive-vrd,no-such-policy")
+
+
+def test_bad_policy_fails_before_any_section(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        R.main(["--only", "table2,rollouts", "--policies", "no-such-policy", "--no-progress",
+                "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    assert "unknown policy" in capsys.readouterr().err
+    assert not (tmp_path / "REPORT.md").exists()
