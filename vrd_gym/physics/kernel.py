@@ -380,6 +380,7 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
             fn = fk - cg * (vy1 + jy * vphi1)
 
         vphi_damped = vphi1
+        vyp_damped = vy1 + jy * vphi1  # the foot's vertical velocity the ground damper acted on
         # The ratchet: while engaged the leg may compress but never turn back (varphi' >= 0).
         # A constraint impulse on varphi alone (a torque between leg and chassis) removes the
         # backward motion: M dv = (0, lam), lam = -varphi' det(M) / M_11.
@@ -395,10 +396,19 @@ def _run_one(st, acc, p, tables, c_hinge, ratchet, n_substeps, dt):
         vphi_mid = 0.5 * (vphi + vphi1)
         vy_mid = 0.5 * (vy + vy1)
         w_hinge += c_hinge * vphi_damped * vphi_mid * dt
+        # (the elastic part of a contact force, when it acts, is in the potential energy; what
+        # is dissipated is the damper's force, or, while a contact is clamped at zero force,
+        # the elastic force it no longer applies)
         if over > 0.0:
-            w_stop += (ks + cs * vphi_damped - kend * over) * vphi_mid * dt
-        if yp < 0.0:  # (k pen - F_n) y_P': the damper and the no-pull clamp
-            w_ground += -(fn + kgd * yp) * (vy_mid + jy * vphi_mid) * dt
+            if ks > 0.0:
+                w_stop += cs * vphi_damped * vphi_mid * dt
+            else:
+                w_stop += -kend * over * vphi_mid * dt
+        if yp < 0.0:
+            if fk > 0.0:
+                w_ground += cg * vyp_damped * (vy_mid + jy * vphi_mid) * dt
+            else:
+                w_ground += -kgd * yp * (vy_mid + jy * vphi_mid) * dt
         if ft != 0.0:
             w_fric += -ft * jx * vphi_mid * dt
         w_ratchet += -lam * vphi_mid
