@@ -33,16 +33,10 @@ import numba
 import vrd_gym
 from vrd_gym import ENV_ID
 
+from experiments.bench_physics import best_time
+
 TEN_SUBSTEPS_SIM_DT = 1e-4  # with the default ctrl_dt of 1 ms
 
-
-def _best(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def single_steps_per_s(env_id: str, steps: int, repeats: int, **kwargs) -> tuple[float, int]:
@@ -63,7 +57,7 @@ def single_steps_per_s(env_id: str, steps: int, repeats: int, **kwargs) -> tuple
                 episodes += 1
 
     loop()  # warm-up: compile caches, first-step checks of the wrappers
-    sec = _best(loop, repeats)
+    sec = best_time(loop, repeats)
     env.close()
     return steps / sec, episodes
 
@@ -80,7 +74,7 @@ def vector_steps_per_s(env_id: str, n: int, calls: int, repeats: int, **kwargs) 
             step(a)
 
     loop()
-    sec = _best(loop, repeats)
+    sec = best_time(loop, repeats)
     envs.close()
     return n * calls / sec
 

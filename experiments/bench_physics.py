@@ -25,7 +25,8 @@ from vrd_gym.physics.reference import reference_drop
 from vrd_gym.simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, LanderBatch, simulate_drop
 
 
-def _best(fn, repeats: int) -> float:
+def best_time(fn, repeats: int) -> float:
+    """The shortest of `repeats` timings of `fn()` [s]: background load shows up least."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -39,7 +40,7 @@ def kernel_ns_per_lander_substep(n: int, substeps: int, repeats: int, spring: st
     damping = np.full(n, 0.01)
     ratchet = np.zeros(n, dtype=bool)
     batch.step(damping, ratchet, 10)  # compile / warm up
-    sec = _best(lambda: batch.step(damping, ratchet, substeps), repeats)
+    sec = best_time(lambda: batch.step(damping, ratchet, substeps), repeats)
     return sec / (n * substeps) * 1e9
 
 
@@ -59,7 +60,7 @@ def run(repeats: int = 5) -> dict:
             ns = kernel_ns_per_lander_substep(n, substeps, repeats, spring)
             out[f"{spring}_N{n}_ns_per_lander_substep"] = ns
             out[f"{spring}_N{n}_substeps_per_s"] = 1e9 / ns
-    t_drop = _best(lambda: simulate_drop(params, record_every=None), repeats)
+    t_drop = best_time(lambda: simulate_drop(params, record_every=None), repeats)
     out["drop_s"] = t_drop
     out["drops_per_s"] = 1.0 / t_drop
 
@@ -69,9 +70,9 @@ def run(repeats: int = 5) -> dict:
         b = LanderBatch(batch_params)
         b.step(np.full(1024, params.effective_hinge_damping), np.zeros(1024, bool), n_drop)
 
-    t_batch = _best(batch_drop, max(1, repeats // 2))
+    t_batch = best_time(batch_drop, max(1, repeats // 2))
     out["batched_drops_per_s"] = 1024 / t_batch
-    t_ref = _best(lambda: reference_drop(params, duration_s=DEFAULT_DURATION_S), 1)
+    t_ref = best_time(lambda: reference_drop(params, duration_s=DEFAULT_DURATION_S), 1)
     out["reference_drop_s"] = t_ref
     out["speedup_vs_reference"] = t_ref / t_drop
     return out

@@ -52,6 +52,7 @@ from scipy import optimize
 
 from vrd_gym.baselines import Policy
 from vrd_gym.evaluation import load_agent, resolve_policies, run_episodes, shipped_agents
+from vrd_gym.jsonsafe import json_safe
 from vrd_gym.params import LanderParams
 from vrd_gym.physics import kernel as K
 from vrd_gym.physics.model import TableSet, pack
@@ -194,24 +195,6 @@ class _Progress:
 
 
 # ============================================================================= helpers ==
-def _finite(x: Any) -> Any:
-    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python."""
-    if isinstance(x, dict):
-        return {str(k): _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _finite(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    return x
-
-
 def _num(x: Any, digits: int = 4) -> str:
     """A number for the report: significant digits, '—' for missing."""
     if x is None:
@@ -2126,7 +2109,7 @@ def run(sections: Sequence[str] | None = None, out: str | Path = "results/reprod
         "compared": sum(math.isfinite(c.deviation) for c in ctx.comparisons),
         "out": _display_path(out), "files": sorted(set(ctx.files)) + ["results.json"],
     }
-    result = _finite(result)
+    result = json_safe(result)
     (out / "results.json").write_text(json.dumps(result, indent=1))
     return result
 
