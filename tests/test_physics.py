@@ -87,7 +87,8 @@ def test_single_and_batched_paths_are_identical():
         for d in (True, False)
         for g in (9.81, 3.721, 1.62, 1.352, 0.28, 5.0, 11.77)
     ]
-    assert len(params) >= K.PARALLEL_THRESHOLD  # exercises the multi-threaded loop
+    assert len(params) > K.PARALLEL_THRESHOLD  # exercises the multi-threaded loop
+    assert len(params) % K.BLOCK != 0  # and a partly filled SIMD block
     batch = LanderBatch(params)
     damping = np.array([p.effective_hinge_damping for p in params])
     ratchet = np.arange(len(params)) % 3 == 0
@@ -99,6 +100,53 @@ def test_single_and_batched_paths_are_identical():
             one.step(damping[i : i + 1], ratchet[i : i + 1], 20)
         assert np.array_equal(one.state[0], batch.state[i])
         assert np.array_equal(one.acc[0], batch.acc[i], equal_nan=True)
+
+
+def test_branch_free_atan_and_cos_sin_match_libm():
+    import numba
+
+    @numba.njit
+    def evaluate(x, out):
+        for i in range(x.size):
+            out[0, i] = K._atan(x[i])
+            out[1, i], out[2, i] = K._cos_sin(x[i])
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([
+        rng.standard_normal(200_000) * 10.0 ** rng.uniform(-8, 6, 200_000),
+        np.linspace(-7.0, 7.0, 100_001),
+        [0.0, 0.66, K._T3P8, math.pi / 4, math.pi / 2, math.pi, 1e6],
+    ])
+    out = np.empty((3, x.size))
+    evaluate(x, out)
+    atan_ulp = np.abs(out[0] - np.arctan(x)) / np.spacing(np.abs(np.arctan(x)) + 1e-300)
+    assert atan_ulp.max() <= 1.0
+    assert np.arctan(np.inf) == K._atan(np.inf) and math.isnan(K._atan(np.nan))
+    small = np.abs(x) < 1e3  # the angles the kernel sees are a few radians
+    for got, ref in ((out[1], np.cos(x)), (out[2], np.sin(x))):
+        assert np.max(np.abs(got - ref)[small]) <= np.spacing(1.0)
+        assert np.max(np.abs(got - ref)) <= 1e-9
+
+
+def test_run_block_steps_only_active_landers_and_checks_its_width():
+    params = [LanderParams(), LanderParams(spring_model="linear"), LanderParams(damped=False)]
+    batch = LanderBatch(params)
+    state0, acc0 = batch.state.copy(), batch.acc.copy()
+    args = (batch.param_rows, batch.tables.array, np.full(3, 0.01), np.zeros(3, bool))
+    active = np.array([True, False, True])
+    K.run_block(0, 3, batch.state, batch.acc, *args, active, 50, batch.sim_dt)
+    assert np.array_equal(batch.state[1], state0[1])
+    assert np.array_equal(batch.acc[1], acc0[1], equal_nan=True)
+    assert not np.array_equal(batch.state[0], state0[0])
+    # the same two landers stepped on their own give the same numbers
+    alone = LanderBatch([params[2]])
+    K.run_block(0, 1, alone.state, alone.acc, alone.param_rows, alone.tables.array,
+                np.full(1, 0.01), np.zeros(1, bool), K._EVERY, 50, alone.sim_dt)
+    assert np.array_equal(alone.state[0], batch.state[2])
+    with pytest.raises(ValueError, match="BLOCK"):
+        big = LanderBatch([LanderParams()] * (K.BLOCK + 1))
+        K.run_block(0, K.BLOCK + 1, big.state, big.acc, big.param_rows, big.tables.array,
+                    np.zeros(K.BLOCK + 1), np.zeros(K.BLOCK + 1, bool), K._EVERY, 1, big.sim_dt)
 
 
 def test_simulate_drop_recorded_and_unrecorded_agree():

@@ -3,8 +3,9 @@
 One call advances one or many landers by one control interval: it maps the action onto the hinge
 damping and the ratchet, runs the physics kernel's substeps, and computes the observation, the
 reward increment and the termination flags, so that the Python side of ``step`` does almost
-nothing. The single and the vector environment run the same per-lander code (``_lander_step``),
-which is what makes them bitwise identical.
+nothing. The single and the vector environment run the same code (``_control_block`` around the
+kernel's ``run_block``, a block of one for the single env), which is what makes them bitwise
+identical.
 
 Every per-lander constant and running quantity lives in one float64 row (``F_*`` columns below),
 so a call passes few arguments (numba's dispatch cost grows with their number).
@@ -72,7 +73,8 @@ F_TERM = 33
 F_TRUNC = 34
 F_SETTLED = 35
 F_STATUS = 36  # 0 fine, 1 the state went non-finite, 2 the action was not finite
-F_XPARAM = 37  # first of N_PARAM_OBS normalised episode parameters (observe_params)
+F_VY0 = 37  # chassis velocity at the start of the step [m/s] (for the accelerometer)
+F_XPARAM = 38  # first of N_PARAM_OBS normalised episode parameters (observe_params)
 N_PARAM_OBS = 5
 N_F = F_XPARAM + N_PARAM_OBS
 
@@ -94,7 +96,9 @@ _A_BOTTOMED = K.A_BOTTOMED
 _A_CRASHED = K.A_CRASHED
 _A_NONFINITE = K.A_NONFINITE
 _A_T = K.A_T
-_run_one = K._run_one
+_A_COS_TH = K.A_COS_TH
+_A_SIN_TH = K.A_SIN_TH
+_run_block = K.run_block
 
 
 def _kernel_fingerprint() -> int:
@@ -108,7 +112,7 @@ def _kernel_fingerprint() -> int:
         with open(K.__file__, "rb") as fh:
             digest = hashlib.sha256(fh.read()).hexdigest()
     except OSError:  # no readable source: fall back to the compiled kernel's identity
-        digest = hashlib.sha256(repr(K._run_one.py_func.__code__.co_code).encode()).hexdigest()
+        digest = hashlib.sha256(repr(K.run_block.py_func.__code__.co_code).encode()).hexdigest()
     return int(digest[:15], 16)
 
 
@@ -147,10 +151,11 @@ def _write_obs(state, acc, f, i, accel, foot, obs, o):
 
 
 @nb.njit(inline="always", **_inner)
-def _lander_step(state, acc, params, tables, f, i, a0, a1, obs, o):
-    """One control step of lander ``i``: outputs in ``f[i, F_REWARD:F_STATUS + 1]``, ``obs[o]``."""
+def _lander_action(f, i, a0, a1, damping, ratchet, active):
+    """Lander ``i``'s action onto its hinge damping and ratchet for the coming interval."""
     if not (math.isfinite(a0) and math.isfinite(a1)):
         f[i, F_STATUS] = 2.0
+        active[i] = False
         return
     mode = int(f[i, F_MODE])
     cmin = f[i, F_CMIN]
@@ -159,12 +164,17 @@ def _lander_step(state, acc, params, tables, f, i, a0, a1, obs, o):
     else:
         u = _clip(a0, -1.0, 1.0)
         c_cmd = cmin + 0.5 * (u + 1.0) * (f[i, F_CMAX] - cmin)
-    ratchet = mode != 1 and a1 > 0.0
+    engaged = mode != 1 and a1 > 0.0
     f[i, F_C_NOW] = c_cmd
-    f[i, F_RATCHET_NOW] = 1.0 if ratchet else 0.0
-    vy0 = state[i, 1]
-    _run_one(state[i], acc[i], params[i], tables, f[i, F_CPASSIVE] + c_cmd, ratchet,
-             int(f[i, F_NSUB]), f[i, F_SIMDT])
+    f[i, F_RATCHET_NOW] = 1.0 if engaged else 0.0
+    damping[i] = f[i, F_CPASSIVE] + c_cmd
+    ratchet[i] = engaged
+    active[i] = True
+
+
+@nb.njit(inline="always", **_inner)
+def _lander_outcome(state, acc, f, i, vy0, obs, o):
+    """Lander ``i``'s reward, flags and observation after its physics substeps."""
     if acc[i, _A_NONFINITE] != 0.0:
         f[i, F_STATUS] = 1.0
         return
@@ -194,12 +204,11 @@ def _lander_step(state, acc, params, tables, f, i, a0, a1, obs, o):
     # settled: after the inversion point, foot on (or just above) the ground and the
     # lander's kinetic energy low, for F_STEPS_SETTLE consecutive control steps
     vy = state[i, 1]
-    th = f[i, F_TH0] + state[i, 2]
-    foot = state[i, 0] + f[i, F_S] * math.sin(th)
+    foot = state[i, 0] + f[i, F_S] * acc[i, _A_SIN_TH]  # (the kernel's cos and sin of theta)
     calm = False
     if acc[i, _A_INVERTED] != 0.0 and foot <= f[i, F_CLEAR_SETTLE]:
         vphi = state[i, 3]
-        ke = 0.5 * (f[i, F_MT] * vy * vy + 2.0 * f[i, F_MLA] * math.cos(th) * vy * vphi
+        ke = 0.5 * (f[i, F_MT] * vy * vy + 2.0 * f[i, F_MLA] * acc[i, _A_COS_TH] * vy * vphi
                     + f[i, F_J] * vphi * vphi)
         calm = ke <= f[i, F_KE_SETTLE]
     if calm:
@@ -216,6 +225,30 @@ def _lander_step(state, acc, params, tables, f, i, a0, a1, obs, o):
     _write_obs(state, acc, f, i, (vy - vy0) / f[i, F_CTRLDT] + f[i, F_G], foot, obs, o)
 
 
+@nb.njit(inline="always", **_inner)
+def _control_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc, lo, hi,
+                   damping, ratchet, active):
+    """One control step of landers ``lo`` to ``hi - 1`` (one kernel block) that ``skip`` spares.
+
+    The physics substeps of the block run together (``kernel.run_block``); every lander of the
+    vector env shares ``sim_dt`` and the substep count, so the block takes them from its first.
+    """
+    for i in range(lo, hi):
+        if skip[i]:
+            active[i] = False
+        else:
+            _lander_action(f, i, actions[i, 0], actions[i, 1], damping, ratchet, active)
+        f[i, F_VY0] = state[i, 1]
+    _run_block(lo, hi, state, acc, params, tables, damping, ratchet, active,
+               int(f[lo, F_NSUB]), f[lo, F_SIMDT])
+    for i in range(lo, hi):
+        if active[i]:
+            _lander_outcome(state, acc, f, i, f[i, F_VY0], obs, i)
+            rew[i] = f[i, F_REWARD]
+            term[i] = f[i, F_TERM] != 0.0
+            trunc[i] = f[i, F_TRUNC] != 0.0
+
+
 def _build(fingerprint: int):
     """The cached entry points, keyed on the kernel's fingerprint (see _kernel_fingerprint)."""
 
@@ -224,33 +257,37 @@ def _build(fingerprint: int):
         """Lander 0 of the arrays; returns the reward (status and flags are in ``f[0]``)."""
         if fingerprint == 0:  # never true: keeps the kernel's fingerprint in the cache key
             return 0.0
-        _lander_step(state, acc, params, tables, f, 0, action[0], action[1],
-                     obs.reshape((1, obs.shape[0])), 0)
+        rew = np.zeros(1)
+        flags = np.zeros(1, np.bool_)
+        _control_block(state, acc, params, tables, f, action.reshape((1, 2)), flags,
+                       obs.reshape((1, obs.shape[0])), rew, flags.copy(), flags.copy(), 0, 1,
+                       np.empty(1), np.empty(1, np.bool_), np.empty(1, np.bool_))
         return f[0, F_REWARD]
 
     @nb.njit(**_jit)
     def step_batch_serial(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
             return
-        for i in range(state.shape[0]):
-            if skip[i]:
-                continue
-            _lander_step(state, acc, params, tables, f, i, actions[i, 0], actions[i, 1], obs, i)
-            rew[i] = f[i, F_REWARD]
-            term[i] = f[i, F_TERM] != 0.0
-            trunc[i] = f[i, F_TRUNC] != 0.0
+        n = state.shape[0]
+        damping = np.empty(n)
+        ratchet = np.empty(n, np.bool_)
+        active = np.empty(n, np.bool_)
+        for lo in range(0, n, K.BLOCK):
+            _control_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc,
+                           lo, min(lo + K.BLOCK, n), damping, ratchet, active)
 
     @nb.njit(parallel=True, **_jit)
     def step_batch_parallel(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
             return
-        for i in nb.prange(state.shape[0]):
-            if skip[i]:
-                continue
-            _lander_step(state, acc, params, tables, f, i, actions[i, 0], actions[i, 1], obs, i)
-            rew[i] = f[i, F_REWARD]
-            term[i] = f[i, F_TERM] != 0.0
-            trunc[i] = f[i, F_TRUNC] != 0.0
+        n = state.shape[0]
+        damping = np.empty(n)
+        ratchet = np.empty(n, np.bool_)
+        active = np.empty(n, np.bool_)
+        for b in nb.prange((n + K.BLOCK - 1) // K.BLOCK):
+            lo = b * K.BLOCK
+            _control_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc,
+                           lo, min(lo + K.BLOCK, n), damping, ratchet, active)
 
     @nb.njit(**_jit)
     def reset_obs(state, acc, f, index, obs):
