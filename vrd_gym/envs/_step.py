@@ -74,7 +74,9 @@ F_TRUNC = 34
 F_SETTLED = 35
 F_STATUS = 36  # 0 fine, 1 the state went non-finite, 2 the action was not finite
 F_VY0 = 37  # chassis velocity at the start of the step [m/s] (for the accelerometer)
-F_XPARAM = 38  # first of N_PARAM_OBS normalised episode parameters (observe_params)
+F_DAMPING = 38  # hinge damping of this step, passive + commanded [N m s/rad] (for the kernel)
+F_ACTIVE = 39  # 1 if the lander takes this step (not skipped, action finite)
+F_XPARAM = 40  # first of N_PARAM_OBS normalised episode parameters (observe_params)
 N_PARAM_OBS = 5
 N_F = F_XPARAM + N_PARAM_OBS
 
@@ -151,11 +153,11 @@ def _write_obs(state, acc, f, i, accel, foot, obs, o):
 
 
 @nb.njit(inline="always", **_inner)
-def _lander_action(f, i, a0, a1, damping, ratchet, active):
+def _lander_action(f, i, a0, a1):
     """Lander ``i``'s action onto its hinge damping and ratchet for the coming interval."""
     if not (math.isfinite(a0) and math.isfinite(a1)):
         f[i, F_STATUS] = 2.0
-        active[i] = False
+        f[i, F_ACTIVE] = 0.0
         return
     mode = int(f[i, F_MODE])
     cmin = f[i, F_CMIN]
@@ -167,9 +169,8 @@ def _lander_action(f, i, a0, a1, damping, ratchet, active):
     engaged = mode != 1 and a1 > 0.0
     f[i, F_C_NOW] = c_cmd
     f[i, F_RATCHET_NOW] = 1.0 if engaged else 0.0
-    damping[i] = f[i, F_CPASSIVE] + c_cmd
-    ratchet[i] = engaged
-    active[i] = True
+    f[i, F_DAMPING] = f[i, F_CPASSIVE] + c_cmd
+    f[i, F_ACTIVE] = 1.0
 
 
 @nb.njit(inline="always", **_inner)
@@ -226,27 +227,36 @@ def _lander_outcome(state, acc, f, i, vy0, obs, o):
 
 
 @nb.njit(inline="always", **_inner)
-def _control_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc, lo, hi,
-                   damping, ratchet, active):
+def _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi):
     """One control step of landers ``lo`` to ``hi - 1`` (one kernel block) that ``skip`` spares.
 
-    The physics substeps of the block run together (``kernel.run_block``); every lander of the
+    The physics substeps of the block run together (``kernel.run_block``, which reads each
+    lander's damping, ratchet and whether it steps from its row of ``f``); every lander of the
     vector env shares ``sim_dt`` and the substep count, so the block takes them from its first.
     """
     for i in range(lo, hi):
         if skip[i]:
-            active[i] = False
+            f[i, F_ACTIVE] = 0.0
         else:
-            _lander_action(f, i, actions[i, 0], actions[i, 1], damping, ratchet, active)
+            _lander_action(f, i, actions[i, 0], actions[i, 1])
         f[i, F_VY0] = state[i, 1]
-    _run_block(lo, hi, state, acc, params, tables, damping, ratchet, active,
-               int(f[lo, F_NSUB]), f[lo, F_SIMDT])
+    _run_block(lo, hi, state, acc, params, tables, f[:, F_DAMPING], f[:, F_RATCHET_NOW],
+               f[:, F_ACTIVE], int(f[lo, F_NSUB]), f[lo, F_SIMDT])
     for i in range(lo, hi):
-        if active[i]:
+        if f[i, F_ACTIVE] != 0.0:
             _lander_outcome(state, acc, f, i, f[i, F_VY0], obs, i)
+
+
+@nb.njit(inline="always", **_inner)
+def _copy_outcomes(f, rew, term, trunc, lo, hi):
+    for i in range(lo, hi):
+        if f[i, F_ACTIVE] != 0.0:
             rew[i] = f[i, F_REWARD]
             term[i] = f[i, F_TERM] != 0.0
             trunc[i] = f[i, F_TRUNC] != 0.0
+
+
+_NO_SKIP = np.zeros(1, dtype=np.bool_)  # (a compile-time constant inside step_one)
 
 
 def _build(fingerprint: int):
@@ -257,11 +267,8 @@ def _build(fingerprint: int):
         """Lander 0 of the arrays; returns the reward (status and flags are in ``f[0]``)."""
         if fingerprint == 0:  # never true: keeps the kernel's fingerprint in the cache key
             return 0.0
-        rew = np.zeros(1)
-        flags = np.zeros(1, np.bool_)
-        _control_block(state, acc, params, tables, f, action.reshape((1, 2)), flags,
-                       obs.reshape((1, obs.shape[0])), rew, flags.copy(), flags.copy(), 0, 1,
-                       np.empty(1), np.empty(1, np.bool_), np.empty(1, np.bool_))
+        _control_block(state, acc, params, tables, f, action.reshape((1, 2)), _NO_SKIP,
+                       obs.reshape((1, obs.shape[0])), 0, 1)
         return f[0, F_REWARD]
 
     @nb.njit(**_jit)
@@ -269,25 +276,21 @@ def _build(fingerprint: int):
         if fingerprint == 0:
             return
         n = state.shape[0]
-        damping = np.empty(n)
-        ratchet = np.empty(n, np.bool_)
-        active = np.empty(n, np.bool_)
         for lo in range(0, n, K.BLOCK):
-            _control_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc,
-                           lo, min(lo + K.BLOCK, n), damping, ratchet, active)
+            hi = min(lo + K.BLOCK, n)
+            _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
+            _copy_outcomes(f, rew, term, trunc, lo, hi)
 
     @nb.njit(parallel=True, **_jit)
     def step_batch_parallel(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
             return
         n = state.shape[0]
-        damping = np.empty(n)
-        ratchet = np.empty(n, np.bool_)
-        active = np.empty(n, np.bool_)
         for b in nb.prange((n + K.BLOCK - 1) // K.BLOCK):
             lo = b * K.BLOCK
-            _control_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc,
-                           lo, min(lo + K.BLOCK, n), damping, ratchet, active)
+            hi = min(lo + K.BLOCK, n)
+            _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
+            _copy_outcomes(f, rew, term, trunc, lo, hi)
 
     @nb.njit(**_jit)
     def reset_obs(state, acc, f, index, obs):

@@ -381,8 +381,8 @@ _N_ROWS = 63
 def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
 
-    ``damping`` [N m s/rad], ``ratchet`` and ``active`` are indexed by lander like ``state``
-    (an empty ``active`` means every lander).
+    ``damping`` [N m s/rad], ``ratchet`` and ``active`` (bool or 0/1 numbers) are indexed by
+    lander like ``state`` (an empty ``active`` means every lander).
     Landers that are not ``active``, or that have gone non-finite, are computed with the others
     but left as they were. Each lander's arithmetic is the same whatever the block holds, and
     the compiled SIMD and scalar forms of the loop perform the same IEEE operations, so one
@@ -452,7 +452,7 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
         sc[_END_EXCESS, j] = tables[row, 0, n_table - 1] - params[i, P_M0]
         sc[_M0, j] = params[i, P_M0]
         sc[_C_HINGE, j] = damping[i]
-        sc[_RATCHET, j] = 1.0 if ratchet[i] else 0.0
+        sc[_RATCHET, j] = 1.0 if ratchet[i] != 0 else 0.0
     # (cos, sin) of each leg angle theta_0 + varphi, in SIMD; libm's where the angle is huge
     for j in range(m):
         th = sc[_TH0, j] + sc[_PHI, j]
@@ -660,7 +660,7 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
                 sc[_STH, j] = sth
     for j in range(m):
         i = lo + j
-        if (active.size and not active[i]) or acc[i, A_NONFINITE] != 0.0:
+        if (active.size and active[i] == 0) or acc[i, A_NONFINITE] != 0.0:
             continue
         y = sc[_Y, j]
         vy = sc[_VY, j]
