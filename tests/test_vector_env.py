@@ -30,15 +30,18 @@ KWARGS = dict(domain="table5", observe_params=True, sensor_noise=0.01, drop_heig
               max_episode_steps=150)
 
 
-@pytest.mark.parametrize("parallel", [False, True])
-def test_bitwise_identical_to_single_environments(parallel):
+@pytest.mark.parametrize(("parallel", "mode"), [
+    (False, AutoresetMode.NEXT_STEP), (True, AutoresetMode.NEXT_STEP),
+    (False, AutoresetMode.SAME_STEP),
+])
+def test_bitwise_identical_to_single_environments(parallel, mode):
     n, seed = 5, 42
-    native = gym.make_vec(ENV_ID, num_envs=n, parallel=parallel, **KWARGS)
+    native = gym.make_vec(ENV_ID, num_envs=n, parallel=parallel, autoreset_mode=mode, **KWARGS)
     assert isinstance(native.unwrapped, VRDLanderVectorEnv)
     # the single environments get the step limit as their own argument (gym.make would take
     # max_episode_steps for its TimeLimit wrapper, which truncates without the metrics)
     sync = SyncVectorEnv([lambda: VRDLanderEnv(**KWARGS) for _ in range(n)],
-                         autoreset_mode=AutoresetMode.NEXT_STEP)
+                         autoreset_mode=mode)
     assert native.single_observation_space == sync.single_observation_space
     obs_a, info_a = native.reset(seed=seed)
     obs_b, info_b = sync.reset(seed=seed)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .params import LanderParams
 from .physics import kernel as K
-from .physics.metrics import DropMetrics, metrics_from_acc
+from .physics.metrics import N_DROP_CONSTANTS, DropMetrics, drop_constants, metrics_from_acc
 from .physics.model import TableSet, initial_acc, initial_state, pack
 
 __all__ = [
@@ -35,6 +35,9 @@ __all__ = [
 DEFAULT_SIM_DT = 5e-5
 #: Default simulated time after touchdown [s]: the deceleration, the inversion and the rebound.
 DEFAULT_DURATION_S = 1.0
+
+
+_RESET_CACHE_SIZE = 64  # parameter sets remembered by LanderBatch.reset_one
 
 
 class SimulationError(RuntimeError):
@@ -64,6 +67,10 @@ class LanderBatch:
         self.energy0 = np.zeros(n)
         self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
         self._energy = np.zeros((n, 3))
+        self.drop_constants = np.zeros((n, N_DROP_CONSTANTS))  # the metrics' per-drop constants
+        # what a reset with the same LanderParams object gives, so that resetting to a repeated
+        # parameter set (a fixed domain) costs a few row copies: id -> (params, rows...)
+        self._reset_cache: dict[int, tuple] = {}
         for i, p in enumerate(params):
             self.reset_one(i, p)
 
@@ -73,19 +80,34 @@ class LanderBatch:
 
     def reset_one(self, i: int, params: LanderParams) -> None:
         """Put lander ``i`` at its touchdown instant with new parameters."""
+        start = self._reset_cache.get(id(params))
+        if start is None or start[0] is not params:
+            start = self._touchdown(params)
+            if len(self._reset_cache) >= _RESET_CACHE_SIZE:
+                self._reset_cache.clear()
+            self._reset_cache[id(params)] = start
+        _, row, s0, state, acc, energy0, damping, constants = start
         self.params[i] = params
-        self.param_rows[i] = pack(params, self.tables)
-        s0 = initial_state(params)
+        self.drop_constants[i] = constants
+        self.param_rows[i] = row
         self.state0[i] = s0
-        self.state[i] = s0
-        self.acc[i] = initial_acc(s0)
-        self.damping[i] = params.effective_hinge_damping
-        one = slice(i, i + 1)
-        K.energy_batch(self.state[one], self.param_rows[one], self.tables.array,
-                       self.damping[one], 0.0, self._energy[one])
-        self.energy0[i] = self._energy[i].sum()
-        K.start_leapfrog(self.state[one], self.param_rows[one], self.tables.array,
-                         self.damping[one], self.sim_dt)
+        self.state[i] = state
+        self.acc[i] = acc
+        self.energy0[i] = energy0
+        self.damping[i] = damping
+
+    def _touchdown(self, params: LanderParams) -> tuple:
+        """The parameter row, the touchdown state (exact, and as the integrator stores it), the
+        fresh accumulators and the initial energy of a lander with ``params``."""
+        row = pack(params, self.tables)[None, :]
+        s0 = initial_state(params)
+        state = s0[None, :].copy()
+        damping = np.array([params.effective_hinge_damping])
+        energy = np.zeros((1, 3))
+        K.energy_batch(state, row, self.tables.array, damping, 0.0, energy)
+        K.start_leapfrog(state, row, self.tables.array, damping, self.sim_dt)
+        return (params, row[0], s0, state[0], initial_acc(s0), float(energy.sum()),
+                float(damping[0]), drop_constants(params))
 
     def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:
         """Advance every lander by ``n_substeps * sim_dt`` seconds."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -17,7 +16,11 @@ from gymnasium import spaces
 
 from ..params import SPRING_MODELS, LanderParams
 from ..physics import kernel as K
-from ..physics.metrics import DropMetrics, metrics_from_acc
+from ..physics.metrics import (
+    BOOL_METRICS,
+    METRIC_NAMES as _METRIC_NAMES,
+    metrics_from_acc,
+)
 from ..simulation import DEFAULT_SIM_DT, LanderBatch
 from . import _step as S
 from .domain import Domain, DomainSpec
@@ -59,7 +62,17 @@ PARAM_OBS_SCALES: tuple[tuple[str, float], ...] = (
 assert len(PARAM_OBS_SCALES) == S.N_PARAM_OBS
 
 #: The metrics of the physics core, by name (DropMetrics' fields), in the last step's info.
-METRIC_NAMES: tuple[str, ...] = tuple(f.name for f in fields(DropMetrics))
+METRIC_NAMES = _METRIC_NAMES
+#: The keys of an episode's info, in order: DropMetrics' and the env's own.
+INFO_KEYS: tuple[str, ...] = METRIC_NAMES + (
+    "rebound_over_stroke", "settled", "is_success", "episode_return",
+)
+_FLOAT_METRIC_COLS = np.array([k for k, name in enumerate(METRIC_NAMES) if name not in BOOL_METRICS])
+_BOOL_METRIC_COLS = np.array([k for k, name in enumerate(METRIC_NAMES) if name in BOOL_METRICS])
+_FLOAT_INFO = tuple(METRIC_NAMES[k] for k in _FLOAT_METRIC_COLS) + (
+    "rebound_over_stroke", "episode_return",
+)
+_BOOL_INFO = tuple(METRIC_NAMES[k] for k in _BOOL_METRIC_COLS) + ("settled", "is_success")
 
 
 def _number(name: str, value: Any, *, low: float = -math.inf, low_open: bool = False,
@@ -198,6 +211,7 @@ class EnvConfig:
             high = np.concatenate([high, np.full(S.N_PARAM_OBS, b, np.float32)])
         self.obs_low = low
         self.obs_high = high
+        self._row_cache: dict[int, tuple[LanderParams, np.ndarray]] = {}  # fill_row's, by id
 
     # ------------------------------------------------------------------------- spaces --
     def action_space(self) -> spaces.Box:
@@ -209,6 +223,17 @@ class EnvConfig:
     # ---------------------------------------------------------------------- episodes --
     def fill_row(self, f: np.ndarray, p: LanderParams) -> None:
         """Set lander row ``f`` (length ``N_F``) for a new episode with parameters ``p``."""
+        cache = self._row_cache  # a repeated parameter set (a fixed domain) costs one copy
+        hit = cache.get(id(p))
+        if hit is None or hit[0] is not p:
+            row = np.zeros(S.N_F)
+            self._compute_row(row, p)
+            if len(cache) >= 64:
+                cache.clear()
+            hit = cache[id(p)] = (p, row)
+        f[:] = hit[1]
+
+    def _compute_row(self, f: np.ndarray, p: LanderParams) -> None:
         f[:] = 0.0
         f[S.F_CMIN] = self.c_min
         f[S.F_CMAX] = self.c_max
@@ -258,14 +283,47 @@ class EnvConfig:
         ``settled``, ``is_success`` (neither bottomed out nor crashed) and ``episode_return``
         (minus the weighted metrics: what the rewards of the episode add up to).
         """
+        return self._episode_info(batch, f, i, float(self._energies(batch, f, [i])[0]))
+
+    def vector_episode_infos(
+        self, batch: LanderBatch, f: np.ndarray, indices: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        """:meth:`episode_info` of the landers ``indices`` as vector infos: every key an array
+        over the whole batch with its ``_key`` mask (True at ``indices``), in the layout
+        Gymnasium's ``VectorEnv._add_info`` gives, computed in one compiled pass instead of per
+        lander and key (the keys of one dtype share one buffer)."""
+        n = batch.n
+        idx = np.asarray(indices, dtype=np.intp)
+        floats = np.zeros((len(_FLOAT_INFO), n))
+        flags = np.zeros((len(_BOOL_INFO), n), dtype=np.bool_)
+        S.episode_infos(idx, batch.state, batch.acc, batch.param_rows, batch.tables.array,
+                        batch.damping, batch.sim_dt, f, batch.state0, batch.drop_constants,
+                        batch.energy0, _FLOAT_METRIC_COLS, _BOOL_METRIC_COLS, floats, flags)
+        masks = np.zeros((len(INFO_KEYS), n), dtype=np.bool_)
+        masks[:, idx] = True
+        rows = dict(zip(_FLOAT_INFO, list(floats)))
+        rows.update(zip(_BOOL_INFO, list(flags)))
+        out: dict[str, np.ndarray] = {}
+        for key, mask in zip(INFO_KEYS, list(masks)):
+            out[key] = rows[key]
+            out[f"_{key}"] = mask
+        return out
+
+    @staticmethod
+    def _energies(batch: LanderBatch, f: np.ndarray, indices: Sequence[int]) -> np.ndarray:
+        """Energy now (kinetic + potential + elastic) of landers ``indices``, one kernel call."""
+        idx = np.asarray(indices, dtype=np.intp)
+        batch.damping[idx] = f[idx, S.F_CPASSIVE] + f[idx, S.F_C_NOW]
+        energy = np.zeros((idx.size, 3))
+        K.energy_batch(batch.state[idx], batch.param_rows[idx], batch.tables.array,
+                       batch.damping[idx], batch.sim_dt, energy)
+        return energy.sum(axis=1)
+
+    def _episode_info(self, batch: LanderBatch, f: np.ndarray, i: int,
+                      energy_now: float) -> dict[str, Any]:
         row = f[i]
-        batch.damping[i] = row[S.F_CPASSIVE] + row[S.F_C_NOW]
-        one = slice(i, i + 1)
-        energy = np.zeros((1, 3))
-        K.energy_batch(batch.state[one], batch.param_rows[one], batch.tables.array,
-                       batch.damping[one], batch.sim_dt, energy)
         m = metrics_from_acc(batch.params[i], batch.acc[i], batch.state0[i],
-                             float(batch.energy0[i]), float(energy.sum()))
+                             float(batch.energy0[i]), energy_now)
         info: dict[str, Any] = {name: getattr(m, name) for name in METRIC_NAMES}
         p = batch.params[i]
         info["rebound_over_stroke"] = m.rebound_height / p.available_stroke_m

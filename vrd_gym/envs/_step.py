@@ -20,6 +20,7 @@ import numba as nb
 import numpy as np
 
 from ..physics import kernel as K
+from ..physics import metrics as M
 
 __all__ = [
     "ACTION_MODES",
@@ -27,6 +28,7 @@ __all__ = [
     "N_PARAM_OBS",
     "N_F",
     "OBS_BOUND",
+    "episode_infos",
     "step_batch",
     "reset_obs",
     "step_one",
@@ -104,17 +106,20 @@ _run_block = K.run_block
 
 
 def _kernel_fingerprint() -> int:
-    """A number that changes whenever the physics kernel's source does.
+    """A number that changes whenever the source of the physics kernel or the metrics does.
 
     numba's cache checks only the source file of the cached function itself, not of the
     functions it calls, so a cached control step would keep a stale copy of the kernel. The
     fingerprint is captured in the closures below, and numba keys its cache on closure values.
     """
-    try:
-        with open(K.__file__, "rb") as fh:
-            digest = hashlib.sha256(fh.read()).hexdigest()
-    except OSError:  # no readable source: fall back to the compiled kernel's identity
-        digest = hashlib.sha256(repr(K.run_block.py_func.__code__.co_code).encode()).hexdigest()
+    sha = hashlib.sha256()
+    for module, compiled in ((K, K.run_block), (M, M.metrics_row)):
+        try:
+            with open(module.__file__, "rb") as fh:
+                sha.update(fh.read())
+        except OSError:  # no readable source: fall back to the compiled function's identity
+            sha.update(repr(compiled.py_func.__code__.co_code).encode())
+    digest = sha.hexdigest()
     return int(digest[:15], 16)
 
 
@@ -249,11 +254,20 @@ def _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi):
 
 @nb.njit(inline="always", **_inner)
 def _copy_outcomes(f, rew, term, trunc, lo, hi):
+    """Rewards and flags of the block into the outputs; returns 2 x (episodes that ended) + 1
+    if a lander's status is not fine (1 for a bad action or state, as ``F_STATUS``)."""
+    ended = 0
+    bad = 0
     for i in range(lo, hi):
+        if f[i, F_STATUS] != 0.0:
+            bad = 1
         if f[i, F_ACTIVE] != 0.0:
             rew[i] = f[i, F_REWARD]
             term[i] = f[i, F_TERM] != 0.0
             trunc[i] = f[i, F_TRUNC] != 0.0
+            if term[i] or trunc[i]:
+                ended += 1
+    return 2 * ended + bad
 
 
 _NO_SKIP = np.zeros(1, dtype=np.bool_)  # (a compile-time constant inside step_one)
@@ -274,23 +288,33 @@ def _build(fingerprint: int):
     @nb.njit(**_jit)
     def step_batch_serial(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
-            return
+            return 0, 0
         n = state.shape[0]
+        ended = 0
+        bad = 0
         for lo in range(0, n, K.BLOCK):
             hi = min(lo + K.BLOCK, n)
             _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
-            _copy_outcomes(f, rew, term, trunc, lo, hi)
+            code = _copy_outcomes(f, rew, term, trunc, lo, hi)
+            ended += code // 2
+            bad += code % 2
+        return ended, bad
 
     @nb.njit(parallel=True, **_jit)
     def step_batch_parallel(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
-            return
+            return 0, 0
         n = state.shape[0]
+        ended = 0
+        bad = 0
         for b in nb.prange((n + K.BLOCK - 1) // K.BLOCK):
             lo = b * K.BLOCK
             hi = min(lo + K.BLOCK, n)
             _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
-            _copy_outcomes(f, rew, term, trunc, lo, hi)
+            code = _copy_outcomes(f, rew, term, trunc, lo, hi)
+            ended += code // 2
+            bad += code % 2
+        return ended, bad
 
     @nb.njit(**_jit)
     def reset_obs(state, acc, f, index, obs):
@@ -301,10 +325,50 @@ def _build(fingerprint: int):
         foot = state[index, 0] + f[index, F_S] * math.sin(f[index, F_TH0] + state[index, 2])
         _write_obs(state, acc, f, index, 0.0, foot, obs.reshape((1, obs.shape[0])), 0)
 
-    return step_one, step_batch_serial, step_batch_parallel, reset_obs
+    @nb.njit(**_jit)
+    def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, constants,
+                      energy0, float_cols, bool_cols, floats, flags):
+        """The episode infos of the landers ``ended``: column ``i`` of ``floats`` gets lander
+        ``i``'s float metrics (``float_cols`` of DropMetrics, then rebound over stroke and the
+        episode's return), of ``flags`` its flags (``bool_cols``, then settled and success).
+        The same arithmetic as ``EnvConfig.episode_info`` of one lander."""
+        if fingerprint == 0:
+            return
+        m = np.empty(M.N_METRICS)
+        n_float = float_cols.size
+        n_bool = bool_cols.size
+        for r in range(ended.size):
+            i = ended[r]
+            damping[i] = f[i, F_CPASSIVE] + f[i, F_C_NOW]
+            kinetic, potential, elastic = K._energy_one(state[i], params[i], tables, damping[i],
+                                                        dt)
+            M.metrics_row(acc[i], state0[i, 0], constants[i], energy0[i],
+                          kinetic + potential + elastic, m)
+            for c in range(n_float):
+                floats[c, i] = m[float_cols[c]]
+            for c in range(n_bool):
+                flags[c, i] = m[bool_cols[c]] != 0.0
+            bottomed = m[_M_BOTTOMED] != 0.0
+            crashed = m[_M_CRASHED] != 0.0
+            rebound_over_stroke = m[_M_REBOUND] / constants[i, M.C_AVAILABLE_STROKE]
+            floats[n_float, i] = rebound_over_stroke
+            floats[n_float + 1, i] = -(
+                f[i, F_WPEAK] * m[_M_PEAK_OVER_BEST] + f[i, F_WREB] * rebound_over_stroke
+                + f[i, F_WBOT] * (1.0 if bottomed else 0.0)
+                + f[i, F_WCRASH] * (1.0 if crashed else 0.0)
+            )
+            flags[n_bool, i] = f[i, F_SETTLED] != 0.0
+            flags[n_bool + 1, i] = not (bottomed or crashed)
+
+    return step_one, step_batch_serial, step_batch_parallel, reset_obs, episode_infos
 
 
-step_one, _step_batch_serial, _step_batch_parallel, reset_obs = _build(
+_M_BOTTOMED = M.METRIC_NAMES.index("bottomed_out")
+_M_CRASHED = M.METRIC_NAMES.index("crashed")
+_M_REBOUND = M.METRIC_NAMES.index("rebound_height")
+_M_PEAK_OVER_BEST = M.METRIC_NAMES.index("peak_over_best")
+
+step_one, _step_batch_serial, _step_batch_parallel, reset_obs, episode_infos = _build(
     _kernel_fingerprint()
 )
 
@@ -322,11 +386,12 @@ def step_batch(
     term: np.ndarray,
     trunc: np.ndarray,
     parallel: bool,
-) -> None:
+) -> tuple[int, int]:
     """One control step of every lander whose ``skip`` is False, in one compiled call.
 
-    The multi-threaded loop gives the same numbers as the serial one (each lander is computed
-    by the same code, independently of the others).
+    Returns (episodes that ended, blocks holding a lander whose status is not fine). The
+    multi-threaded loop gives the same numbers as the serial one (each lander is computed by
+    the same code, independently of the others).
     """
     fn = _step_batch_parallel if parallel else _step_batch_serial
-    fn(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc)
+    return fn(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc)

@@ -155,6 +155,7 @@ class VRDLanderVectorEnv(VectorEnv):
             cfg.fill_row(self._f[i], base)
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._autoreset = np.zeros(n, dtype=np.bool_)
+        self._pending_resets = 0  # sub-environments that autoreset at the next step
         self._never = np.zeros(n, dtype=np.bool_)
         self._noise = cfg.sensor_noise
         self._reset_done = False
@@ -202,6 +203,7 @@ class VRDLanderVectorEnv(VectorEnv):
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
             self._reset_one(i, obs[i], options)
         self._autoreset[mask] = False
+        self._pending_resets = int(self._autoreset.sum())
         self._reset_done = True
         self._last_obs = obs
         return obs, {}
@@ -229,11 +231,12 @@ class VRDLanderVectorEnv(VectorEnv):
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1) & ~skip)
             if bad.size:
                 raise ValueError(f"actions of sub-environment(s) {bad.tolist()} are not finite")
-        for i in np.flatnonzero(skip) if not same_step else ():
-            self._reset_one(int(i), obs[i], None)
-        S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a, skip, obs, rew,
-                     term, trunc, self.parallel)
-        if self._f[:, S.F_STATUS].any():
+        if self._pending_resets and not same_step:
+            for i in np.flatnonzero(skip):
+                self._reset_one(int(i), obs[i], None)
+        n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a,
+                                      skip, obs, rew, term, trunc, self.parallel)
+        if n_bad:
             self._batch.check_finite()
             raise SimulationError("a lander's state stopped being finite")
         if self._noise is not None:
@@ -242,16 +245,17 @@ class VRDLanderVectorEnv(VectorEnv):
                     cfg.add_noise(obs[i], self._rngs[i])
         infos: dict[str, Any] = {}
         done = term | trunc
-        if done.any():
-            for i in np.flatnonzero(done):
-                i = int(i)
-                info = cfg.episode_info(b, self._f, i)
-                if same_step:
-                    infos = self._add_info(infos, {"final_obs": obs[i].copy(), "final_info": info},
-                                           i)
-                    self._reset_one(i, obs[i], None)
-                else:
-                    infos = self._add_info(infos, info, i)
+        self._pending_resets = n_ended
+        if n_ended:
+            ended = np.flatnonzero(done)
+            infos = cfg.vector_episode_infos(b, self._f, ended)
+            if same_step:
+                final_obs = np.full(n, fill_value=None, dtype=object)
+                for i in ended:
+                    final_obs[i] = obs[i].copy()
+                    self._reset_one(int(i), obs[i], None)
+                infos = {"final_obs": final_obs, "_final_obs": done.copy(), "final_info": infos,
+                         "_final_info": done.copy()}
         self._autoreset = done if not same_step else self._never
         self._last_obs = obs
         return obs, rew, term, trunc, infos
