@@ -1,6 +1,6 @@
 """Speed of the environments, measured side by side with CartPole in the same run.
 
-    python -m experiments.bench_env [--steps 100000] [--repeats 3] [--json]
+    python -m experiments.bench_env [--steps 100000] [--repeats 5] [--json]
 
 1. ``vrd_gym/VRDLander-v0`` against ``CartPole-v1``, both made with ``gymnasium.make`` (so both
    carry the same wrappers), random actions sampled beforehand, resets included in the timing.
@@ -8,14 +8,17 @@
    setting) and at the default ``sim_dt`` (the core's 5e-5 s: twenty substeps).
 2. The native ``VRDLanderVectorEnv`` against ``CartPoleVectorEnv`` (both through
    ``gymnasium.make_vec`` with ``vectorization_mode="vector_entry_point"``) at N = 16, 256 and
-   1024, serial and multi-threaded, ten substeps per step.
+   1024, serial and multi-threaded, ten substeps per step, timed twice: over the first steps
+   after reset (no lander's episode has ended yet) and in the steady state after
+   ``STEADY_WARMUP_STEPS`` steps, where episodes end, their infos are built and the
+   sub-environments reset (CartPole's episodes, about 20 random steps, end all the time in both).
 3. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
    with a warm compile cache (the first child process warms it).
 
 Ratios are the lander's steps per second over CartPole's (> 1: the lander is faster). Every
 figure is the best of ``--repeats`` timings, so that background load shows up as little as
-possible. Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024; first
-step < 1 s.
+possible. Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024 (both
+timings are printed); first step < 1 s.
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ from vrd_gym import ENV_ID
 from experiments.bench_physics import best_time
 
 TEN_SUBSTEPS_SIM_DT = 1e-4  # with the default ctrl_dt of 1 ms
+#: Steps from reset before the steady-state timing: the landers' episodes (a few hundred steps
+#: with random actions) have ended and restarted, so resets and episode infos are in the mix.
+STEADY_WARMUP_STEPS = 1500
 
 
 
@@ -62,7 +68,9 @@ def single_steps_per_s(env_id: str, steps: int, repeats: int, **kwargs) -> tuple
     return steps / sec, episodes
 
 
-def vector_steps_per_s(env_id: str, n: int, calls: int, repeats: int, **kwargs) -> float:
+def vector_steps_per_s(env_id: str, n: int, calls: int, repeats: int, warmup: int,
+                       **kwargs) -> float:
+    """Sub-environment steps per second of ``calls`` steps after ``warmup`` steps from reset."""
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     envs.reset(seed=0)
     envs.action_space.seed(0)
@@ -73,6 +81,8 @@ def vector_steps_per_s(env_id: str, n: int, calls: int, repeats: int, **kwargs) 
         for a in actions:
             step(a)
 
+    for k in range(warmup):
+        envs.step(actions[k % calls])
     loop()
     sec = best_time(loop, repeats)
     envs.close()
@@ -126,20 +136,23 @@ def run(steps: int = 100_000, repeats: int = 3) -> dict:
     }
     vec = {}
     for n in (16, 256, 1024):
-        calls = max(50, 32_000 // n)
-        c = vector_steps_per_s("CartPole-v1", n, calls, repeats)
-        s = vector_steps_per_s(ENV_ID, n, calls, repeats, sim_dt=TEN_SUBSTEPS_SIM_DT,
-                               parallel=False)
-        p = vector_steps_per_s(ENV_ID, n, calls, repeats, sim_dt=TEN_SUBSTEPS_SIM_DT,
-                               parallel=True)
-        vec[str(n)] = {
-            "cartpole_steps_per_s": c,
-            "vrd_serial_steps_per_s": s,
-            "vrd_parallel_steps_per_s": p,
-            "ratio_serial": s / c,
-            "ratio_parallel": p / c,
-            "ratio_best": max(s, p) / c,
-        }
+        calls = max(100, 32_000 // n)
+        row: dict = {}
+        for label, warmup in (("", 0), ("steady_", STEADY_WARMUP_STEPS)):
+            c = vector_steps_per_s("CartPole-v1", n, calls, repeats, warmup)
+            s = vector_steps_per_s(ENV_ID, n, calls, repeats, warmup,
+                                   sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=False)
+            p = vector_steps_per_s(ENV_ID, n, calls, repeats, warmup,
+                                   sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=True)
+            row.update({
+                f"{label}cartpole_steps_per_s": c,
+                f"{label}vrd_serial_steps_per_s": s,
+                f"{label}vrd_parallel_steps_per_s": p,
+                f"{label}ratio_serial": s / c,
+                f"{label}ratio_parallel": p / c,
+                f"{label}ratio_best": max(s, p) / c,
+            })
+        vec[str(n)] = row
     out["vector"] = vec
     inner, wall = first_step_seconds()
     out["first_step_s"] = inner
@@ -158,12 +171,17 @@ def _print(res: dict) -> None:
     print(f"  VRDLander-v0, default (20 substeps) {s['vrd_default_substeps_steps_per_s']:>12,.0f} "
           f"steps/s   ratio {s['ratio_default_substeps']:.2f}")
     print("\nvector env (vector_entry_point), sub-environment steps per second, 10 substeps")
-    print(f"  {'N':>5} {'CartPoleVectorEnv':>18} {'VRD serial':>12} {'VRD threads':>12}"
-          f" {'ratio serial':>13} {'ratio threads':>14}")
-    for n, v in res["vector"].items():
-        print(f"  {n:>5} {v['cartpole_steps_per_s']:>18,.0f} {v['vrd_serial_steps_per_s']:>12,.0f}"
-              f" {v['vrd_parallel_steps_per_s']:>12,.0f} {v['ratio_serial']:>13.2f}"
-              f" {v['ratio_parallel']:>14.2f}")
+    for label, title in (("", "the first steps after reset (no episode has ended yet)"),
+                         ("steady_", f"steady state, after {STEADY_WARMUP_STEPS} steps "
+                                     "(episodes ending and resetting)")):
+        print(f"  {title}")
+        print(f"  {'N':>5} {'CartPoleVectorEnv':>18} {'VRD serial':>12} {'VRD threads':>12}"
+              f" {'ratio serial':>13} {'ratio threads':>14}")
+        for n, v in res["vector"].items():
+            print(f"  {n:>5} {v[label + 'cartpole_steps_per_s']:>18,.0f}"
+                  f" {v[label + 'vrd_serial_steps_per_s']:>12,.0f}"
+                  f" {v[label + 'vrd_parallel_steps_per_s']:>12,.0f}"
+                  f" {v[label + 'ratio_serial']:>13.2f} {v[label + 'ratio_parallel']:>14.2f}")
     print(f"\nimport + make + reset + first step, fresh process, warm cache: "
           f"{res['first_step_s']:.2f} s (whole process {res['first_step_process_wall_s']:.2f} s)")
 
@@ -171,7 +189,7 @@ def _print(res: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000, help="single-env steps per timing")
-    parser.add_argument("--repeats", type=int, default=3, help="timings per figure (best kept)")
+    parser.add_argument("--repeats", type=int, default=5, help="timings per figure (best kept)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     res = run(args.steps, args.repeats)

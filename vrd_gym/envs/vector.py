@@ -31,11 +31,11 @@ from .render import LanderRenderer
 
 __all__ = ["VRDLanderVectorEnv"]
 
-#: From this many landers on, ``parallel=None`` uses numba's multi-threaded loop, when numba has
-#: at least PARALLEL_MIN_THREADS threads: with fewer, a machine shared with other work loses more
-#: to threads waiting on each other than it gains.
-PARALLEL_MIN_ENVS = 256
-PARALLEL_MIN_THREADS = 4
+#: From this many landers on, ``parallel=None`` uses numba's multi-threaded loop (when numba has
+#: at least PARALLEL_MIN_THREADS threads). Measured on two cores (``python -m experiments.bench_env``):
+#: from 128 landers on the threads are faster, even with a busy process on the other core.
+PARALLEL_MIN_ENVS = 128
+PARALLEL_MIN_THREADS = 2
 
 
 class VRDLanderVectorEnv(VectorEnv):
@@ -61,7 +61,7 @@ class VRDLanderVectorEnv(VectorEnv):
 
     All other arguments are those of ``VRDLanderEnv``. ``parallel`` chooses numba's
     multi-threaded loop (True), the serial one (False) or decides from the batch size (None);
-    the results are the same (None: threads from 256 landers on, with at least 4 numba threads).
+    the results are the same (None: threads from 128 landers on, with at least 2 numba threads).
     ``reset(options=...)`` applies the options to every
     sub-environment's next episode (and takes ``"reset_mask"`` to reset only some, in the
     same-step mode).
