@@ -131,7 +131,7 @@ _jit = dict(nogil=True, cache=True, error_model="numpy")
 
 @nb.njit(inline="always", **_inner)
 def _clip(x, lo, hi):
-    return lo if x < lo else (hi if x > hi else x)
+    return min(max(x, lo), hi)
 
 
 @nb.njit(inline="always", **_inner)
@@ -149,7 +149,7 @@ def _write_obs(state, acc, f, i, accel, foot, obs, o):
     obs[o, 2] = _clip(accel / ACCEL_SCALE_M_S2, -b, b)
     obs[o, 3] = _clip(phi / f[i, F_PHI_END], -b, b)
     obs[o, 4] = _clip(state[i, 3] / RATE_SCALE_RAD_S, -b, b)
-    obs[o, 5] = 1.0 if foot < 0.0 else 0.0
+    obs[o, 5] = 1.0 if foot < 0.0 else 0.0  # (clips and flags are selects: no branches)
     obs[o, 6] = f[i, F_RATCHET_NOW]
     obs[o, 7] = _clip(f[i, F_C_NOW] / f[i, F_CMAX], 0.0, b)
     obs[o, 8] = _clip(acc[i, _A_T] / TIME_SCALE_S, 0.0, b)
@@ -186,13 +186,12 @@ def _lander_outcome(state, acc, f, i, vy0, obs, o):
         return
     f[i, F_STATUS] = 0.0
 
-    # running quantities whose increments are the reward (the return telescopes to them)
+    # running quantities whose increments are the reward (the return telescopes to them); the
+    # conditions are selects, not branches: they are data-dependent and would mispredict
     peak = acc[i, _A_PEAK_DEC] / f[i, F_BEST]
-    reb = 0.0
-    if acc[i, _A_INVERTED] != 0.0:
-        reb = acc[i, _A_Y_MAX_POST] - acc[i, _A_Y_INV]
-        if reb < 0.0:
-            reb = 0.0
+    inverted = acc[i, _A_INVERTED] != 0.0
+    reb = acc[i, _A_Y_MAX_POST] - acc[i, _A_Y_INV] if inverted else 0.0
+    reb = 0.0 if reb < 0.0 else reb
     reb = reb / f[i, F_STROKE]
     bot = acc[i, _A_BOTTOMED]
     crash = acc[i, _A_CRASHED]
@@ -210,20 +209,15 @@ def _lander_outcome(state, acc, f, i, vy0, obs, o):
     # settled: after the inversion point, foot on (or just above) the ground and the
     # lander's kinetic energy low, for F_STEPS_SETTLE consecutive control steps
     vy = state[i, 1]
+    vphi = state[i, 3]
     foot = state[i, 0] + f[i, F_S] * acc[i, _A_SIN_TH]  # (the kernel's cos and sin of theta)
-    calm = False
-    if acc[i, _A_INVERTED] != 0.0 and foot <= f[i, F_CLEAR_SETTLE]:
-        vphi = state[i, 3]
-        ke = 0.5 * (f[i, F_MT] * vy * vy + 2.0 * f[i, F_MLA] * acc[i, _A_COS_TH] * vy * vphi
-                    + f[i, F_J] * vphi * vphi)
-        calm = ke <= f[i, F_KE_SETTLE]
-    if calm:
-        f[i, F_SETTLE_COUNT] += 1.0
-    else:
-        f[i, F_SETTLE_COUNT] = 0.0
+    ke = 0.5 * (f[i, F_MT] * vy * vy + 2.0 * f[i, F_MLA] * acc[i, _A_COS_TH] * vy * vphi
+                + f[i, F_J] * vphi * vphi)
+    calm = inverted & (foot <= f[i, F_CLEAR_SETTLE]) & (ke <= f[i, F_KE_SETTLE])
+    f[i, F_SETTLE_COUNT] = f[i, F_SETTLE_COUNT] + 1.0 if calm else 0.0
     settled = f[i, F_SETTLE_COUNT] >= f[i, F_STEPS_SETTLE]
     f[i, F_STEPS] += 1.0
-    term = settled or crash != 0.0
+    term = settled | (crash != 0.0)
     f[i, F_SETTLED] = 1.0 if settled else 0.0
     f[i, F_TERM] = 1.0 if term else 0.0
     trunc = (not term) and f[i, F_MAX_STEPS] > 0.0 and f[i, F_STEPS] >= f[i, F_MAX_STEPS]

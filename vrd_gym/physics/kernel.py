@@ -460,17 +460,17 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
         sc[_CTH, j] = cth
         sc[_STH, j] = sth
         sc[_BIG_TURN, j] = 0.0 if abs(th) <= SINCOS_MAX_ARG else 1.0  # (NaN included)
-    for j in range(m):
-        if sc[_BIG_TURN, j] != 0.0:
-            cth, sth = _cos_sin_scalar(sc[_TH0, j] + sc[_PHI, j])
-            sc[_CTH, j] = cth
-            sc[_STH, j] = sth
     inv_dt = 1.0 / dt
     x_last = float(n_table - 1)
     for _ in range(n_substeps):
-        # the drum table lookup (a gather, kept out of the SIMD loop): the excess of the
-        # synthesised drum's torque over M_0 at varphi, constant beyond the stroke
+        # (cos, sin) from libm where the last step's flag asks for it; then the drum table lookup
+        # (a gather, kept out of the SIMD loops): the excess of the synthesised drum's torque
+        # over M_0 at varphi, constant beyond the stroke
         for j in range(m):
+            if sc[_BIG_TURN, j] != 0.0:
+                cth, sth = _cos_sin_scalar(sc[_TH0, j] + sc[_PHI, j])
+                sc[_CTH, j] = cth
+                sc[_STH, j] = sth
             x = sc[_PHI, j] * sc[_INV_H, j]
             xc = x if x < x_last else x_last  # (NaN goes to x_last: the index stays valid)
             xc = xc if xc > 0.0 else 0.0
@@ -653,11 +653,11 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             sc[_CTH, j] = cth * cd - sth * sd
             sc[_STH, j] = sth * cd + cth * sd
             sc[_BIG_TURN, j] = 0.0 if -0.02 < d < 0.02 else 1.0  # the series' error > 1e-16
-        for j in range(m):
-            if sc[_BIG_TURN, j] != 0.0:
-                cth, sth = _cos_sin_scalar(sc[_TH0, j] + sc[_PHI, j])
-                sc[_CTH, j] = cth
-                sc[_STH, j] = sth
+    for j in range(m):
+        if sc[_BIG_TURN, j] != 0.0:
+            cth, sth = _cos_sin_scalar(sc[_TH0, j] + sc[_PHI, j])
+            sc[_CTH, j] = cth
+            sc[_STH, j] = sth
     for j in range(m):
         i = lo + j
         if (active.size and active[i] == 0) or acc[i, A_NONFINITE] != 0.0:
