@@ -114,7 +114,8 @@ def first_step_seconds(tries: int = 3) -> tuple[float, float]:
     return min(inner), min(wall)
 
 
-def run(steps: int = 100_000, repeats: int = 3) -> dict:
+def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 256, 1024),
+        steady_warmup: int = STEADY_WARMUP_STEPS, first_step_tries: int = 3) -> dict:
     out: dict = {
         "gymnasium": gym.__version__,
         "vrd_gym": vrd_gym.__version__,
@@ -134,11 +135,12 @@ def run(steps: int = 100_000, repeats: int = 3) -> dict:
         "ratio_10_substeps": ten / cart,
         "ratio_default_substeps": default / cart,
     }
+    out["steady_warmup_steps"] = steady_warmup
     vec = {}
-    for n in (16, 256, 1024):
+    for n in sizes:
         calls = max(100, 32_000 // n)
         row: dict = {}
-        for label, warmup in (("", 0), ("steady_", STEADY_WARMUP_STEPS)):
+        for label, warmup in (("", 0), ("steady_", steady_warmup)):
             c = vector_steps_per_s("CartPole-v1", n, calls, repeats, warmup)
             s = vector_steps_per_s(ENV_ID, n, calls, repeats, warmup,
                                    sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=False)
@@ -154,7 +156,7 @@ def run(steps: int = 100_000, repeats: int = 3) -> dict:
             })
         vec[str(n)] = row
     out["vector"] = vec
-    inner, wall = first_step_seconds()
+    inner, wall = first_step_seconds(first_step_tries)
     out["first_step_s"] = inner
     out["first_step_process_wall_s"] = wall
     return out
@@ -172,7 +174,7 @@ def _print(res: dict) -> None:
           f"steps/s   ratio {s['ratio_default_substeps']:.2f}")
     print("\nvector env (vector_entry_point), sub-environment steps per second, 10 substeps")
     for label, title in (("", "the first steps after reset (no episode has ended yet)"),
-                         ("steady_", f"steady state, after {STEADY_WARMUP_STEPS} steps "
+                         ("steady_", f"steady state, after {res['steady_warmup_steps']} steps "
                                      "(episodes ending and resetting)")):
         print(f"  {title}")
         print(f"  {'N':>5} {'CartPoleVectorEnv':>18} {'VRD serial':>12} {'VRD threads':>12}"

@@ -264,6 +264,15 @@ def _copy_outcomes(f, rew, term, trunc, lo, hi):
     return 2 * ended + bad
 
 
+@nb.njit(inline="always", **_inner)
+def _step_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc, b):
+    """Block ``b`` of the batch: its control step and its outputs (see _copy_outcomes)."""
+    lo = b * K.BLOCK
+    hi = min(lo + K.BLOCK, state.shape[0])
+    _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
+    return _copy_outcomes(f, rew, term, trunc, lo, hi)
+
+
 _NO_SKIP = np.zeros(1, dtype=np.bool_)  # (a compile-time constant inside step_one)
 
 
@@ -283,13 +292,11 @@ def _build(fingerprint: int):
     def step_batch_serial(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
             return 0, 0
-        n = state.shape[0]
         ended = 0
         bad = 0
-        for lo in range(0, n, K.BLOCK):
-            hi = min(lo + K.BLOCK, n)
-            _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
-            code = _copy_outcomes(f, rew, term, trunc, lo, hi)
+        for b in range((state.shape[0] + K.BLOCK - 1) // K.BLOCK):
+            code = _step_block(state, acc, params, tables, f, actions, skip, obs, rew, term,
+                               trunc, b)
             ended += code // 2
             bad += code % 2
         return ended, bad
@@ -298,14 +305,11 @@ def _build(fingerprint: int):
     def step_batch_parallel(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
         if fingerprint == 0:
             return 0, 0
-        n = state.shape[0]
         ended = 0
         bad = 0
-        for b in nb.prange((n + K.BLOCK - 1) // K.BLOCK):
-            lo = b * K.BLOCK
-            hi = min(lo + K.BLOCK, n)
-            _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi)
-            code = _copy_outcomes(f, rew, term, trunc, lo, hi)
+        for b in nb.prange((state.shape[0] + K.BLOCK - 1) // K.BLOCK):
+            code = _step_block(state, acc, params, tables, f, actions, skip, obs, rew, term,
+                               trunc, b)
             ended += code // 2
             bad += code % 2
         return ended, bad

@@ -377,6 +377,14 @@ _VY1, _VPHI1, _FT, _CG, _FK, _KS, _CS = 56, 57, 58, 59, 60, 61, 62  # mid-step v
 _N_ROWS = 63
 
 
+@nb.njit(inline="always", **_jit)
+def _lander_now(sc, j):
+    """Lander ``j``'s state at the start of the substep from the scratch block: y, y', varphi,
+    varphi', cos and sin of theta, t, the leg length and whether it has inverted."""
+    return (sc[_Y, j], sc[_VY, j], sc[_PHI, j], sc[_VPHI, j], sc[_CTH, j], sc[_STH, j],
+            sc[_T, j], sc[_S, j], sc[_INV, j] != 0.0)
+
+
 @nb.njit(**_jit)
 def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
@@ -495,16 +503,8 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             else:
                 sc[_MK, j] = preload
         for j in range(m):
-            y = sc[_Y, j]
-            vy = sc[_VY, j]
-            phi = sc[_PHI, j]
-            vphi = sc[_VPHI, j]
-            cth = sc[_CTH, j]
-            sth = sc[_STH, j]
-            t = sc[_T, j]
-            s = sc[_S, j]
+            y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
             phi_end = sc[_PHI_END, j]
-            inverted = sc[_INV, j] != 0.0
             yp = y + s * sth  # foot height
             # metrics of the state the previous substep reached (each update is idempotent, so
             # doing it here, and once more after the last substep, counts every state once)
@@ -564,15 +564,7 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
         # the second half of the step, split off so that the out-of-order core overlaps more
         # landers' dependency chains (the loop is latency-bound)
         for j in range(m):
-            y = sc[_Y, j]
-            vy = sc[_VY, j]
-            phi = sc[_PHI, j]
-            vphi = sc[_VPHI, j]
-            cth = sc[_CTH, j]
-            sth = sc[_STH, j]
-            t = sc[_T, j]
-            s = sc[_S, j]
-            inverted = sc[_INV, j] != 0.0
+            y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
             vy1 = sc[_VY1, j]
             vphi1 = sc[_VPHI1, j]
             fn = sc[_FN, j]
