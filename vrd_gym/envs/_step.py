@@ -135,26 +135,53 @@ def _clip(x, lo, hi):
 
 
 @nb.njit(inline="always", **_inner)
-def _write_obs(state, acc, f, i, accel, foot, obs, o):
-    """The normalised observation of lander ``i`` into row ``o`` of ``obs`` (see VRDLanderEnv).
-
-    Everything here indexes the 2-D arrays directly: taking row views would cost numba a
-    reference count update per view, several times the arithmetic.
-    """
+def _obs_values(state, acc, f, i, accel, foot):
+    """The nine normalised base observations of lander ``i`` (see VRDLanderEnv); ``accel`` is
+    the accelerometer's reading [m/s^2], ``foot`` the foot height [m]. Clips and flags are
+    selects: data-dependent branches would mispredict."""
     b = OBS_BOUND
-    y = state[i, 0]
-    phi = state[i, 2]
-    obs[o, 0] = _clip(y / HEIGHT_SCALE_M, -b, b)
-    obs[o, 1] = _clip(state[i, 1] / VELOCITY_SCALE_M_S, -b, b)
-    obs[o, 2] = _clip(accel / ACCEL_SCALE_M_S2, -b, b)
-    obs[o, 3] = _clip(phi / f[i, F_PHI_END], -b, b)
-    obs[o, 4] = _clip(state[i, 3] / RATE_SCALE_RAD_S, -b, b)
-    obs[o, 5] = 1.0 if foot < 0.0 else 0.0  # (clips and flags are selects: no branches)
-    obs[o, 6] = f[i, F_RATCHET_NOW]
-    obs[o, 7] = _clip(f[i, F_C_NOW] / f[i, F_CMAX], 0.0, b)
-    obs[o, 8] = _clip(acc[i, _A_T] / TIME_SCALE_S, 0.0, b)
+    return (
+        _clip(state[i, 0] / HEIGHT_SCALE_M, -b, b),
+        _clip(state[i, 1] / VELOCITY_SCALE_M_S, -b, b),
+        _clip(accel / ACCEL_SCALE_M_S2, -b, b),
+        _clip(state[i, 2] / f[i, F_PHI_END], -b, b),
+        _clip(state[i, 3] / RATE_SCALE_RAD_S, -b, b),
+        1.0 if foot < 0.0 else 0.0,
+        f[i, F_RATCHET_NOW],
+        _clip(f[i, F_C_NOW] / f[i, F_CMAX], 0.0, b),
+        _clip(acc[i, _A_T] / TIME_SCALE_S, 0.0, b),
+    )
+
+
+@nb.njit(inline="always", **_inner)
+def _store_obs(obs, o, values, f, i):
+    """``values`` (the nine of _obs_values) and lander ``i``'s parameter observations into row
+    ``o`` of ``obs``. Everything indexes the 2-D arrays directly: row views would cost numba a
+    reference count update each."""
+    for k in range(N_BASE_OBS):
+        obs[o, k] = values[k]
     for k in range(obs.shape[1] - N_BASE_OBS):
         obs[o, N_BASE_OBS + k] = f[i, F_XPARAM + k]
+
+
+@nb.njit(inline="always", **_inner)
+def _write_obs_block(state, acc, f, obs, lo, hi):
+    """The observations of the landers ``lo`` to ``hi - 1`` that took the step (rows of ``obs``).
+
+    One loop that only reads the state and writes ``obs``, with the accelerometer and the foot
+    height computed in it, so that the compiler can vectorise it."""
+    for i in range(lo, hi):
+        if f[i, F_ACTIVE] == 0.0:
+            continue
+        accel = (state[i, 1] - f[i, F_VY0]) / f[i, F_CTRLDT] + f[i, F_G]
+        foot = state[i, 0] + f[i, F_S] * acc[i, _A_SIN_TH]
+        values = _obs_values(state, acc, f, i, accel, foot)
+        for k in range(N_BASE_OBS):
+            obs[i, k] = values[k]
+    for k in range(obs.shape[1] - N_BASE_OBS):
+        for i in range(lo, hi):
+            if f[i, F_ACTIVE] != 0.0:
+                obs[i, N_BASE_OBS + k] = f[i, F_XPARAM + k]
 
 
 @nb.njit(inline="always", **_inner)
@@ -179,8 +206,8 @@ def _lander_action(f, i, a0, a1):
 
 
 @nb.njit(inline="always", **_inner)
-def _lander_outcome(state, acc, f, i, vy0, obs, o):
-    """Lander ``i``'s reward, flags and observation after its physics substeps."""
+def _lander_outcome(state, acc, f, i):
+    """Lander ``i``'s reward, status and episode flags after its physics substeps."""
     if acc[i, _A_NONFINITE] != 0.0:
         f[i, F_STATUS] = 1.0
         return
@@ -222,7 +249,6 @@ def _lander_outcome(state, acc, f, i, vy0, obs, o):
     f[i, F_TERM] = 1.0 if term else 0.0
     trunc = (not term) and f[i, F_MAX_STEPS] > 0.0 and f[i, F_STEPS] >= f[i, F_MAX_STEPS]
     f[i, F_TRUNC] = 1.0 if trunc else 0.0
-    _write_obs(state, acc, f, i, (vy - vy0) / f[i, F_CTRLDT] + f[i, F_G], foot, obs, o)
 
 
 @nb.njit(inline="always", **_inner)
@@ -243,7 +269,8 @@ def _control_block(state, acc, params, tables, f, actions, skip, obs, lo, hi):
                f[:, F_ACTIVE], int(f[lo, F_NSUB]), f[lo, F_SIMDT])
     for i in range(lo, hi):
         if f[i, F_ACTIVE] != 0.0:
-            _lander_outcome(state, acc, f, i, f[i, F_VY0], obs, i)
+            _lander_outcome(state, acc, f, i)
+    _write_obs_block(state, acc, f, obs, lo, hi)
 
 
 @nb.njit(inline="always", **_inner)
@@ -321,7 +348,8 @@ def _build(fingerprint: int):
         if fingerprint == 0:
             return
         foot = state[index, 0] + f[index, F_S] * math.sin(f[index, F_TH0] + state[index, 2])
-        _write_obs(state, acc, f, index, 0.0, foot, obs.reshape((1, obs.shape[0])), 0)
+        _store_obs(obs.reshape((1, obs.shape[0])), 0, _obs_values(state, acc, f, index, 0.0, foot),
+                   f, index)
 
     @nb.njit(**_jit)
     def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, constants,
