@@ -385,6 +385,26 @@ def _lander_now(sc, j):
             sc[_T, j], sc[_S, j], sc[_INV, j] != 0.0)
 
 
+@nb.njit(inline="always", **_jit)
+def _store_mid_step(sc, j, vy1, vphi1, fn, ft, cg, fk, ks, cs):
+    """What the first half of a substep hands to the second (velocities after the implicit
+    solve and friction, the ground's normal and friction forces, the contact terms)."""
+    sc[_VY1, j] = vy1
+    sc[_VPHI1, j] = vphi1
+    sc[_FN, j] = fn
+    sc[_FT, j] = ft
+    sc[_CG, j] = cg
+    sc[_FK, j] = fk
+    sc[_KS, j] = ks
+    sc[_CS, j] = cs
+
+
+@nb.njit(inline="always", **_jit)
+def _load_mid_step(sc, j):
+    return (sc[_VY1, j], sc[_VPHI1, j], sc[_FN, j], sc[_FT, j], sc[_CG, j], sc[_FK, j],
+            sc[_KS, j], sc[_CS, j])
+
+
 @nb.njit(**_jit)
 def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
@@ -553,26 +573,12 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             vphi1 = vphi1 + dt * (a11 * inv_det_a) * jx * ft if friction else vphi1
             fn = fk - cg * (vy1 + jy * vphi1) if friction else fn
 
-            sc[_VY1, j] = vy1
-            sc[_VPHI1, j] = vphi1
-            sc[_FN, j] = fn
-            sc[_FT, j] = ft
-            sc[_CG, j] = cg
-            sc[_FK, j] = fk
-            sc[_KS, j] = ks
-            sc[_CS, j] = cs
+            _store_mid_step(sc, j, vy1, vphi1, fn, ft, cg, fk, ks, cs)
         # the second half of the step, split off so that the out-of-order core overlaps more
         # landers' dependency chains (the loop is latency-bound)
         for j in range(m):
             y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
-            vy1 = sc[_VY1, j]
-            vphi1 = sc[_VPHI1, j]
-            fn = sc[_FN, j]
-            ft = sc[_FT, j]
-            cg = sc[_CG, j]
-            fk = sc[_FK, j]
-            ks = sc[_KS, j]
-            cs = sc[_CS, j]
+            vy1, vphi1, fn, ft, cg, fk, ks, cs = _load_mid_step(sc, j)
             c_hinge = sc[_C_HINGE, j]
             kgd = sc[_KGD, j]
             kend = sc[_KEND, j]
