@@ -73,6 +73,8 @@ _FLOAT_INFO = tuple(METRIC_NAMES[k] for k in _FLOAT_METRIC_COLS) + (
     "rebound_over_stroke", "episode_return",
 )
 _BOOL_INFO = tuple(METRIC_NAMES[k] for k in _BOOL_METRIC_COLS) + ("settled", "is_success")
+_INFO_ROW = [(_FLOAT_INFO + _BOOL_INFO).index(key) for key in INFO_KEYS]  # key -> buffer row
+_INFO_ORDER = tuple(k for key in INFO_KEYS for k in (key, f"_{key}"))  # _add_info's order
 
 
 def _number(name: str, value: Any, *, low: float = -math.inf, low_open: bool = False,
@@ -301,13 +303,9 @@ class EnvConfig:
                         batch.energy0, _FLOAT_METRIC_COLS, _BOOL_METRIC_COLS, floats, flags)
         masks = np.zeros((len(INFO_KEYS), n), dtype=np.bool_)
         masks[:, idx] = True
-        rows = dict(zip(_FLOAT_INFO, list(floats)))
-        rows.update(zip(_BOOL_INFO, list(flags)))
-        out: dict[str, np.ndarray] = {}
-        for key, mask in zip(INFO_KEYS, list(masks)):
-            out[key] = rows[key]
-            out[f"_{key}"] = mask
-        return out
+        rows = list(floats) + list(flags)  # in _FLOAT_INFO + _BOOL_INFO order
+        values = [rows[r] for r in _INFO_ROW]
+        return dict(zip(_INFO_ORDER, [x for pair in zip(values, list(masks)) for x in pair]))
 
     @staticmethod
     def _energies(batch: LanderBatch, f: np.ndarray, indices: Sequence[int]) -> np.ndarray:
