@@ -574,8 +574,8 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             fn = fk - cg * (vy1 + jy * vphi1) if friction else fn
 
             _store_mid_step(sc, j, vy1, vphi1, fn, ft, cg, fk, ks, cs)
-        # the second half of the step, split off so that the out-of-order core overlaps more
-        # landers' dependency chains (the loop is latency-bound)
+        # the second half of the step, split off because a lander's substep is one long chain
+        # of dependent operations: shorter loops let the processor overlap more landers' chains
         for j in range(m):
             y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
             vy1, vphi1, fn, ft, cg, fk, ks, cs = _load_mid_step(sc, j)
