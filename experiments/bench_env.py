@@ -8,16 +8,18 @@
    setting) and at the default ``sim_dt`` (the core's 5e-5 s: twenty substeps).
 2. The native ``VRDLanderVectorEnv`` against ``CartPoleVectorEnv`` (both through
    ``gymnasium.make_vec`` with ``vectorization_mode="vector_entry_point"``) at N = 16, 256 and
-   1024, serial and multi-threaded, ten substeps per step, timed twice: over the first steps
-   after reset (no lander's episode has ended yet) and in the steady state after
-   ``STEADY_WARMUP_STEPS`` steps, where episodes end, their infos are built and the
+   1024, serial and multi-threaded, ten substeps per step, timed twice: from reset (a warm-up
+   pass, then the timed passes of ``max(100, 32000 // N)`` steps; the landers' first episodes end
+   after about 350 steps, so at N = 1024 the first two passes see none end) and in the steady
+   state after ``STEADY_WARMUP_STEPS`` steps, where episodes end, their infos are built and the
    sub-environments reset (CartPole's episodes, about 20 random steps, end all the time in both).
 3. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
    with a warm compile cache (the first child process warms it).
 
 Ratios are the lander's steps per second over CartPole's (> 1: the lander is faster). Every
 figure is the best of ``--repeats`` timings, so that background load shows up as little as
-possible. Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024 (both
+possible, and the timings of the environments compared are taken in turn (CartPole, the lander
+serial, the lander threaded, CartPole, ...), so that a slow spell of the machine hits all alike. Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024 (both
 timings are printed); first step < 1 s.
 """
 
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -36,7 +39,6 @@ import numba
 import vrd_gym
 from vrd_gym import ENV_ID
 
-from experiments.bench_physics import best_time
 
 TEN_SUBSTEPS_SIM_DT = 1e-4  # with the default ctrl_dt of 1 ms
 #: Steps from reset before the steady-state timing: the landers' episodes (a few hundred steps
@@ -45,48 +47,63 @@ STEADY_WARMUP_STEPS = 1500
 
 
 
-def single_steps_per_s(env_id: str, steps: int, repeats: int, **kwargs) -> tuple[float, int]:
-    env = gym.make(env_id, **kwargs)
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(steps)]
-    episodes = 0
+class _Timed:
+    """One environment with its actions sampled beforehand; ``once()`` times one pass over them."""
 
-    def loop() -> None:
-        nonlocal episodes
+    def __init__(self, env, calls: int, n: int, resets: bool):
+        self.env = env
+        self.n = n  # sub-environments per step (1 for a single env)
+        self.resets = resets  # a single env resets itself at an episode's end
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        self.actions = [env.action_space.sample() for _ in range(calls)]
+        self.episodes = 0
+
+    def run(self, steps: int | None = None) -> None:
+        step, reset = self.env.step, self.env.reset
+        actions = self.actions if steps is None else [
+            self.actions[k % len(self.actions)] for k in range(steps)]
         episodes = 0
-        step, reset = env.step, env.reset
         for a in actions:
             _, _, term, trunc, _ = step(a)
-            if term or trunc:
+            if self.resets and (term or trunc):
                 reset()
                 episodes += 1
+        self.episodes = episodes
 
-    loop()  # warm-up: compile caches, first-step checks of the wrappers
-    sec = best_time(loop, repeats)
-    env.close()
-    return steps / sec, episodes
+    def once(self) -> float:
+        t0 = time.perf_counter()
+        self.run()
+        return time.perf_counter() - t0
+
+    def steps_per_s(self, seconds: float) -> float:
+        return self.n * len(self.actions) / seconds
 
 
-def vector_steps_per_s(env_id: str, n: int, calls: int, repeats: int, warmup: int,
-                       **kwargs) -> float:
-    """Sub-environment steps per second of ``calls`` steps after ``warmup`` steps from reset."""
+def interleaved_best(timed: list[_Timed], repeats: int) -> list[float]:
+    """The shortest of ``repeats`` passes of each environment [s], the passes taken in turn
+    (A, B, C, A, B, C, ...) so that a slow spell of the machine hits every one alike."""
+    best = [math.inf] * len(timed)
+    for _ in range(repeats):
+        for k, t in enumerate(timed):
+            best[k] = min(best[k], t.once())
+    return best
+
+
+def single_timed(env_id: str, steps: int, **kwargs) -> _Timed:
+    t = _Timed(gym.make(env_id, **kwargs), steps, 1, resets=True)
+    t.run()  # warm-up: compile caches, first-step checks of the wrappers
+    return t
+
+
+def vector_timed(env_id: str, n: int, calls: int, warmup: int, **kwargs) -> _Timed:
+    """``calls`` steps of ``n`` sub-environments per pass, after ``warmup`` steps from reset."""
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
-    envs.reset(seed=0)
-    envs.action_space.seed(0)
-    actions = [envs.action_space.sample() for _ in range(calls)]
-
-    def loop() -> None:
-        step = envs.step
-        for a in actions:
-            step(a)
-
-    for k in range(warmup):
-        envs.step(actions[k % calls])
-    loop()
-    sec = best_time(loop, repeats)
-    envs.close()
-    return n * calls / sec
+    t = _Timed(envs, calls, n, resets=False)
+    if warmup:
+        t.run(warmup)
+    t.run()  # warm-up pass
+    return t
 
 
 _FIRST_STEP = """
@@ -123,29 +140,39 @@ def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 25
         "cpu_count": os.cpu_count(),
         "steps": steps,
     }
-    cart, cart_eps = single_steps_per_s("CartPole-v1", steps, repeats)
-    ten, ten_eps = single_steps_per_s(ENV_ID, steps, repeats, sim_dt=TEN_SUBSTEPS_SIM_DT)
-    default, _ = single_steps_per_s(ENV_ID, steps, repeats)
+    single = [single_timed("CartPole-v1", steps),
+              single_timed(ENV_ID, steps, sim_dt=TEN_SUBSTEPS_SIM_DT),
+              single_timed(ENV_ID, steps)]
+    cart, ten, default = (t.steps_per_s(sec) for t, sec in
+                          zip(single, interleaved_best(single, repeats)))
     out["single"] = {
         "cartpole_steps_per_s": cart,
-        "cartpole_episodes": cart_eps,
+        "cartpole_episodes": single[0].episodes,
         "vrd_10_substeps_steps_per_s": ten,
-        "vrd_10_substeps_episodes": ten_eps,
+        "vrd_10_substeps_episodes": single[1].episodes,
         "vrd_default_substeps_steps_per_s": default,
         "ratio_10_substeps": ten / cart,
         "ratio_default_substeps": default / cart,
     }
+    for t in single:
+        t.env.close()
     out["steady_warmup_steps"] = steady_warmup
     vec = {}
     for n in sizes:
         calls = max(100, 32_000 // n)
         row: dict = {}
         for label, warmup in (("", 0), ("steady_", steady_warmup)):
-            c = vector_steps_per_s("CartPole-v1", n, calls, repeats, warmup)
-            s = vector_steps_per_s(ENV_ID, n, calls, repeats, warmup,
-                                   sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=False)
-            p = vector_steps_per_s(ENV_ID, n, calls, repeats, warmup,
-                                   sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=True)
+            timed = [
+                vector_timed("CartPole-v1", n, calls, warmup),
+                vector_timed(ENV_ID, n, calls, warmup, sim_dt=TEN_SUBSTEPS_SIM_DT,
+                             parallel=False),
+                vector_timed(ENV_ID, n, calls, warmup, sim_dt=TEN_SUBSTEPS_SIM_DT,
+                             parallel=True),
+            ]
+            c, s, p = (t.steps_per_s(sec) for t, sec in
+                       zip(timed, interleaved_best(timed, repeats)))
+            for t in timed:
+                t.env.close()
             row.update({
                 f"{label}cartpole_steps_per_s": c,
                 f"{label}vrd_serial_steps_per_s": s,
@@ -173,7 +200,7 @@ def _print(res: dict) -> None:
     print(f"  VRDLander-v0, default (20 substeps) {s['vrd_default_substeps_steps_per_s']:>12,.0f} "
           f"steps/s   ratio {s['ratio_default_substeps']:.2f}")
     print("\nvector env (vector_entry_point), sub-environment steps per second, 10 substeps")
-    for label, title in (("", "the first steps after reset (no episode has ended yet)"),
+    for label, title in (("", "from reset (the landers' first episodes end after ~350 steps)"),
                          ("steady_", f"steady state, after {res['steady_warmup_steps']} steps "
                                      "(episodes ending and resetting)")):
         print(f"  {title}")
