@@ -236,24 +236,23 @@ def _drum_excess(phi, p, tables):
 
 
 @nb.njit(inline="always", **_jit)
+def _spring_law(code, phi, linear, preload, drum):
+    """M_k(varphi) of spring model ``code`` from its parts: ``linear`` k varphi, ``preload``
+    (2/pi) M_0 atan(f varphi) and ``drum`` the synthesised drum's torque above M_0 (read only by
+    the drum, for varphi > 0). Selects only, so that the kernel's block loop vectorises."""
+    # (A) Eq 25, and Eq 27 below rest; (B)/(C) Eq 26 and (D) Eq 27; (D) the synthesised drum:
+    # the preload engages as in Eq 26, then the drum's own torque (one expression: selects)
+    only_linear = (code == 2.0) | ((code == 1.0) & (phi < 0.0))
+    with_drum = preload + drum if phi > 0.0 else preload
+    return linear if only_linear else (preload + linear if code != 0.0 else with_drum)
+
+
+@nb.njit(inline="always", **_jit)
 def spring_torque_only(phi, p, tables):
     """Restoring torque M_k(varphi) of the spring model (positive opposes compression)."""
-    code = int(p[P_SPRING])
-    k = p[P_K]
-    if code == 2:  # (A) linear, Eq 25
-        return k * phi
-    if code == 3:  # (B)/(C) preloaded, Eq 26
-        return _arctan_torque(phi, p[P_M0], p[P_F]) + k * phi
-    if code == 1:  # (D) Eq 27 approximation
-        if phi < 0.0:
-            return k * phi
-        return _arctan_torque(phi, p[P_M0], p[P_F]) + k * phi
-    # (D) the synthesised drum: the preload engages as in Eq 26, then the drum's own torque
-    t = _arctan_torque(phi, p[P_M0], p[P_F])
-    if phi <= 0.0:
-        return t
-    d, _ = _drum_excess(phi, p, tables)
-    return t + d
+    code = p[P_SPRING]
+    drum = _drum_excess(phi, p, tables)[0] if code == 0.0 and phi > 0.0 else 0.0
+    return _spring_law(code, phi, p[P_K] * phi, _arctan_torque(phi, p[P_M0], p[P_F]), drum)
 
 
 @nb.njit(**_jit)
@@ -511,17 +510,8 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
         for j in range(m):
             phi = sc[_PHI, j]
             # spring torque M_k(varphi), as spring_torque_only
-            code = sc[_CODE, j]
-            linear = sc[_K, j] * phi
-            preload = sc[_PRE, j] * _atan(sc[_F, j] * phi)
-            if code == 2.0 or (code == 1.0 and phi < 0.0):  # (A) Eq 25; Eq 27 below rest
-                sc[_MK, j] = linear
-            elif code != 0.0:  # (B)/(C) Eq 26; (D) Eq 27
-                sc[_MK, j] = preload + linear
-            elif phi > 0.0:  # (D) the synthesised drum
-                sc[_MK, j] = preload + sc[_DRUM, j]
-            else:
-                sc[_MK, j] = preload
+            sc[_MK, j] = _spring_law(sc[_CODE, j], phi, sc[_K, j] * phi,
+                                     sc[_PRE, j] * _atan(sc[_F, j] * phi), sc[_DRUM, j])
         for j in range(m):
             y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
             phi_end = sc[_PHI_END, j]
