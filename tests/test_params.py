@@ -141,3 +141,17 @@ def test_property_outside_ranges_raise_naming_the_parameter(pair):
     name, value = pair
     with pytest.raises(ValueError, match=name):
         LanderParams(**{name: value})
+
+
+def test_params_cache_is_keyed_on_the_object_and_bounded():
+    from vrd_gym.params import ParamsCache
+
+    calls = []
+    cache = ParamsCache(lambda p: calls.append(p) or p.drop_height_m, size=2)
+    a, b, c = LanderParams(), LanderParams(), LanderParams(drop_height_m=0.5)
+    assert cache(a) == cache(a) == a.drop_height_m and len(calls) == 1
+    cache(b)  # equal but another object: computed again
+    assert len(calls) == 2
+    cache(c)  # a third entry empties the full cache first
+    cache(a)
+    assert len(calls) == 4 and cache(c) == 0.5 and len(calls) == 4

@@ -19,6 +19,7 @@ __all__ = [
     "GRAVITY_PRESETS",
     "SPRING_MODELS",
     "LanderParams",
+    "ParamsCache",
     "resolve_gravity",
 ]
 
@@ -343,3 +344,26 @@ class LanderParams:
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
+
+
+class ParamsCache:
+    """What a function gives for a LanderParams object, kept for the same object.
+
+    Keyed on the object's identity (hashing every field would cost more than most lookups
+    save), and an entry holds its object, so an id cannot be reused while it is cached. A fixed
+    domain hands out one object per episode, so its resets hit; a randomised one misses, and the
+    cache is emptied once it holds ``size`` entries.
+    """
+
+    def __init__(self, make, size: int = 64):
+        self._make = make
+        self._size = size
+        self._entries: dict[int, tuple[LanderParams, object]] = {}
+
+    def __call__(self, params: LanderParams):
+        hit = self._entries.get(id(params))
+        if hit is None or hit[0] is not params:
+            if len(self._entries) >= self._size:
+                self._entries.clear()
+            hit = self._entries[id(params)] = (params, self._make(params))
+        return hit[1]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import LanderParams
+from .params import LanderParams, ParamsCache
 from .physics import kernel as K
 from .physics.metrics import N_DROP_CONSTANTS, DropMetrics, drop_constants, metrics_from_acc
 from .physics.model import TableSet, initial_acc, initial_state, pack
@@ -35,9 +35,6 @@ __all__ = [
 DEFAULT_SIM_DT = 5e-5
 #: Default simulated time after touchdown [s]: the deceleration, the inversion and the rebound.
 DEFAULT_DURATION_S = 1.0
-
-
-_RESET_CACHE_SIZE = 64  # parameter sets remembered by LanderBatch.reset_one
 
 
 class SimulationError(RuntimeError):
@@ -68,9 +65,9 @@ class LanderBatch:
         self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
         self._energy = np.zeros((n, 3))
         self.drop_constants = np.zeros((n, N_DROP_CONSTANTS))  # the metrics' per-drop constants
-        # what a reset with the same LanderParams object gives, so that resetting to a repeated
-        # parameter set (a fixed domain) costs a few row copies: id -> (params, rows...)
-        self._reset_cache: dict[int, tuple] = {}
+        # what a reset with a LanderParams object gives, so that resetting to a repeated
+        # parameter set (a fixed domain) costs a few row copies
+        self._touchdown_of = ParamsCache(self._touchdown)
         for i, p in enumerate(params):
             self.reset_one(i, p)
 
@@ -80,13 +77,7 @@ class LanderBatch:
 
     def reset_one(self, i: int, params: LanderParams) -> None:
         """Put lander ``i`` at its touchdown instant with new parameters."""
-        start = self._reset_cache.get(id(params))
-        if start is None or start[0] is not params:
-            start = self._touchdown(params)
-            if len(self._reset_cache) >= _RESET_CACHE_SIZE:
-                self._reset_cache.clear()
-            self._reset_cache[id(params)] = start
-        _, row, s0, state, acc, energy0, damping, constants = start
+        row, s0, state, acc, energy0, damping, constants = self._touchdown_of(params)
         self.params[i] = params
         self.drop_constants[i] = constants
         self.param_rows[i] = row
@@ -106,7 +97,7 @@ class LanderBatch:
         energy = np.zeros((1, 3))
         K.energy_batch(state, row, self.tables.array, damping, 0.0, energy)
         K.start_leapfrog(state, row, self.tables.array, damping, self.sim_dt)
-        return (params, row[0], s0, state[0], initial_acc(s0), float(energy.sum()),
+        return (row[0], s0, state[0], initial_acc(s0), float(energy.sum()),
                 float(damping[0]), drop_constants(params))
 
     def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:

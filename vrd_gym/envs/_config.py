@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..params import SPRING_MODELS, LanderParams
+from ..params import SPRING_MODELS, LanderParams, ParamsCache
 from ..physics import kernel as K
 from ..physics.metrics import (
     BOOL_METRICS,
@@ -213,7 +213,7 @@ class EnvConfig:
             high = np.concatenate([high, np.full(S.N_PARAM_OBS, b, np.float32)])
         self.obs_low = low
         self.obs_high = high
-        self._row_cache: dict[int, tuple[LanderParams, np.ndarray]] = {}  # fill_row's, by id
+        self._row_of = ParamsCache(self._compute_row)  # a repeated parameter set: one copy
 
     # ------------------------------------------------------------------------- spaces --
     def action_space(self) -> spaces.Box:
@@ -225,18 +225,10 @@ class EnvConfig:
     # ---------------------------------------------------------------------- episodes --
     def fill_row(self, f: np.ndarray, p: LanderParams) -> None:
         """Set lander row ``f`` (length ``N_F``) for a new episode with parameters ``p``."""
-        cache = self._row_cache  # a repeated parameter set (a fixed domain) costs one copy
-        hit = cache.get(id(p))
-        if hit is None or hit[0] is not p:
-            row = np.zeros(S.N_F)
-            self._compute_row(row, p)
-            if len(cache) >= 64:
-                cache.clear()
-            hit = cache[id(p)] = (p, row)
-        f[:] = hit[1]
+        f[:] = self._row_of(p)
 
-    def _compute_row(self, f: np.ndarray, p: LanderParams) -> None:
-        f[:] = 0.0
+    def _compute_row(self, p: LanderParams) -> np.ndarray:
+        f = np.zeros(S.N_F)
         f[S.F_CMIN] = self.c_min
         f[S.F_CMAX] = self.c_max
         f[S.F_CPASSIVE] = p.effective_hinge_damping
@@ -267,6 +259,7 @@ class EnvConfig:
         if self.observe_params:
             for k, (name, scale) in enumerate(PARAM_OBS_SCALES):
                 f[S.F_XPARAM + k] = min(max(getattr(p, name) / scale, 0.0), S.OBS_BOUND)
+        return f
 
     def add_noise(self, obs: np.ndarray, rng: np.random.Generator) -> None:
         """Add the sensor noise to one observation in place (then saturate it at the bounds)."""
