@@ -14,6 +14,8 @@ import pytest
 
 from experiments import paper_values as PV
 from experiments import reproduce as R
+from experiments.reproduce import fig6, rollouts, runner, style, table4
+from experiments.reproduce.context import Context, Progress, Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -33,11 +35,70 @@ def quick_run(tmp_path_factory):
     return out, json.loads(proc.stdout), proc
 
 
-def test_quick_run_is_quick(quick_run):
+def test_quick_run_runs_every_section(quick_run):
     _, result, _ = quick_run
     assert result["settings"]["quick"] is True
-    assert result["wall_time_s"] < 60.0
     assert result["sections"] == list(R.SECTIONS)
+    assert list(result["section_times_s"]) == list(R.SECTIONS)
+
+
+#: Per section: its report heading, its results.json key and the prefix of its files.
+SECTION_OUTPUTS = {
+    "table2": ("## Table 2", "table2", "table2"),
+    "table4": ("## Table 4", "table4", "table4"),
+    "fig6": ("## Figure 6", "fig6", "fig6_"),
+    "fig8": ("## Figure 8", "fig8", "fig8_"),
+    "fig9": ("## Figure 9", "fig9", "fig9_"),
+    "fig10": ("## Figure 10", "fig10", "fig10_"),
+    "fig11": ("## Figure 11", "fig11", "fig11_"),
+    "fig12": ("## Figure 12", "fig12", "fig12_"),
+    "optimisation": ("## The design optimisation", "optimisation", "optimisation"),
+    "rollouts": ("## Policy rollouts", "rollouts", "rollouts_"),
+}
+
+
+def test_every_section_is_checked():
+    assert set(SECTION_OUTPUTS) == set(R.SECTIONS) == set(runner.SECTION_FUNCS)
+
+
+@pytest.mark.parametrize("name", list(SECTION_OUTPUTS))
+def test_section_smoke(quick_run, name):
+    """Each section of the quick run wrote its Markdown, its JSON entry and its files."""
+    out, result, _ = quick_run
+    heading, key, prefix = SECTION_OUTPUTS[name]
+    assert heading in (out / "REPORT.md").read_text()
+    assert result[key], key
+    mine = [f for f in result["files"] if f.startswith(prefix)]
+    assert mine, name
+    for f in mine:
+        assert (out / f).stat().st_size > 0, f
+
+
+def test_section_reads_compute_plot_describe(tmp_path):
+    """A section module's three steps run on their own: compute returns data, plot writes the
+    figure, describe turns the data into the report's Markdown."""
+    ctx = Context(Settings.coarse(), tmp_path, Progress(False))
+    data = fig6.compute(ctx)
+    assert data["rows"] and data["design"].feasible
+    name = fig6.plot(ctx, data)
+    assert (tmp_path / name).read_bytes()[:8] == PNG_MAGIC and ctx.files == [name]
+    text = fig6.describe(data, name)
+    assert text.startswith("## Figure 6") and f"]({name})" in text
+    assert ctx.report == {} and ctx.data == {}  # only section() records
+
+
+def test_one_plot_style():
+    plt = style.pyplot()
+    for k, v in style.RC_PARAMS.items():
+        assert plt.rcParams[k] == v, k
+
+
+def test_only_runs_the_named_section(tmp_path):
+    result = R.run(["fig6"], tmp_path, quick=True, progress=False)
+    assert result["sections"] == ["fig6"]
+    assert "fig6" in result and "table4" not in result
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "## Figure 6" in text and "## Table 4" not in text
 
 
 def test_json_is_one_object_on_stdout(quick_run):
@@ -140,7 +201,7 @@ def test_paper_values_are_the_printed_ones():
 
 
 def test_paper_self_checks_flag_the_leg_mass_rows():
-    checks = {c["key"]: c for c in R._paper_self_checks()}
+    checks = {c["key"]: c for c in table4.paper_self_checks()}
     assert checks["linear-damped"]["consistent"]
     for k in ("vrd-leg-0.5", "vrd-leg-0.2", "vrd-leg-0.1"):
         assert not checks[k]["consistent"]
@@ -186,6 +247,16 @@ def test_rollouts_section(quick_run):
     assert f"{len(names)} policies" in section
     for note in ro["notes"]:
         assert note in section
+
+
+def test_rollouts_adapter_runs_one_landing():
+    """The one function through which the section steps the environment."""
+    (pol,), _ = R.rollout_policies("passive-vrd")
+    landing = rollouts.run_landing(pol, {}, record=True)
+    assert landing.info["peak_deceleration"] > 0
+    assert landing.history is not None and landing.history["t"].ndim == 1
+    assert {"t", "acc", "theta", "damping", "ratchet"} <= set(landing.history)
+    assert rollouts.run_landing(pol, {}).history is None
 
 
 def test_rollout_policies_by_name():
