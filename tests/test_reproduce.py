@@ -14,7 +14,7 @@ import pytest
 
 from experiments import paper_values as PV
 from experiments import reproduce as R
-from experiments.reproduce import fig6, rollouts, runner, style, table4
+from experiments.reproduce import calibration, fig6, fit, rollouts, runner, style, table4
 from experiments.reproduce.context import Context, Progress, Settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,6 +53,7 @@ SECTION_OUTPUTS = {
     "fig11": ("## Figure 11", "fig11", "fig11_"),
     "fig12": ("## Figure 12", "fig12", "fig12_"),
     "optimisation": ("## The design optimisation", "optimisation", "optimisation"),
+    "calibration": ("## Calibration", "calibration", "calibration_"),
     "rollouts": ("## Policy rollouts", "rollouts", "rollouts_"),
 }
 
@@ -276,3 +277,85 @@ def test_bad_policy_fails_before_any_section(tmp_path, capsys):
     assert exc.value.code == 2
     assert "unknown policy" in capsys.readouterr().err
     assert not (tmp_path / "REPORT.md").exists()
+
+
+# ------------------------------------------------------------------------ calibration ---
+def test_calibration_section(quick_run):
+    out, result, _ = quick_run
+    cal = result["calibration"]
+    keys = [r["key"] for r in PV.TABLE4]
+    # the calibration's default model is the Table 4 section's model, fitted by the batched
+    # Newton iteration instead of scipy's root finder: the same peaks and D
+    t4 = {r["key"]: r for r in result["table4"]}
+    for k in keys:
+        row = cal["rows"]["default"][k]
+        assert row["peak_deceleration"] == pytest.approx(t4[k]["peak_deceleration"], rel=1e-6), k
+        assert row["D"] == pytest.approx(t4[k]["lambda2"], rel=1e-8), k
+    # the defaults are in the first population, so no fit is worse than them
+    obj = cal["objectives"]
+    assert obj["fit (hinge)"] <= obj["default"] + 1e-12
+    assert cal["best_reading"] in calibration.READINGS
+    assert obj[f"fit ({cal['best_reading']})"] == min(obj[f"fit ({r})"]
+                                                       for r in calibration.READINGS)
+    # the values the sensitivity study finds inert are not fitted
+    for r, sel in cal["selected"].items():
+        assert "friction_tolerance" not in sel
+        assert set(sel) == set(cal["fits"][r]["values"])
+        for k, v in cal["fits"][r]["values"].items():
+            u = next(x for x in calibration.UNSTATED if x.key == k)
+            assert u.low - 1e-9 <= v <= u.high + 1e-9, (k, v)
+    assert cal["paper_ranking"] == ["vrd-damped", "preloaded-damped", "zero-stiffness-damped",
+                                    "linear-damped"]
+    smp = cal["samples"]
+    assert smp["n"] == R.Settings.coarse().calibration_samples
+    assert smp["vrd_best"] <= smp["fitted"] <= smp["n"]
+    with (out / "calibration_samples.csv").open() as fh:
+        assert len(list(csv.DictReader(fh))) == smp["n"]
+    with (out / "calibration_rows.csv").open() as fh:
+        assert [r["key"] for r in csv.DictReader(fh)] == keys
+    text = (out / "REPORT.md").read_text()
+    section = text[text.index("## Calibration"):text.index("## Policy rollouts")]
+    assert cal["answer"] in section
+    assert f"best damped design in {smp['vrd_best']} " in section
+    for f in cal["files"]:
+        assert f"]({f})" in section
+
+
+def test_calibration_values_and_objective():
+    p = calibration.params_at({})
+    assert p.leg_inertia_about_com_kgm2 == pytest.approx(
+        R.context.BASE.leg_inertia_about_com_kgm2, rel=1e-14)  # kappa = 1/3 is the slender rod
+    assert p.replace(leg_inertia_kgm2=None) == R.context.BASE
+    with pytest.raises(ValueError, match="stroke_m"):
+        calibration.params_at({"u": -10.0})  # Eq 5 has no solution below -9.1 deg
+    ev = calibration.Evaluator(sim_dt=1e-4, window_s=0.25)
+    with pytest.raises(ValueError, match="reading"):
+        ev.table4([{}], readings=("none",))
+    # a value outside the model is a candidate that cannot be fitted, not an error
+    [bad, ok] = ev.table4([{"u": -10.0}, {}], calibration.DAMPED_KEYS)
+    assert bad is None and calibration.objective(ok["hinge"], calibration.DAMPED_KEYS) < 10
+    assert calibration.objective(None, calibration.KEYS) > 10
+    assert calibration.objective({}, calibration.KEYS) == pytest.approx(11.0)
+
+
+def test_batched_fit_agrees_with_the_scalar_fit(tmp_path):
+    """fit_batch (the calibration's Newton iteration) and fit_row (scipy's root finder) find
+    the same rows."""
+    ctx = Context(Settings.coarse(), tmp_path, Progress(False))
+    ref = fit.reference(ctx)
+    specs = [s for s in fit.row_specs(ref, eq27=False) if s.key in ("linear-damped",
+                                                                    "vrd-undamped")]
+    problems = [fit.FitProblem(s.base, s.fit_field, ref["Y_d_star"], ref["E_d_star"],
+                               s.lambda1_guess, ref["H_star"]) for s in specs]
+    batch = fit.fit_batch(problems, sim_dt=ctx.settings.sim_dt,
+                          duration_s=ctx.settings.fit_duration_s, tol=1e-10)
+    for s, b in zip(specs, batch, strict=True):
+        scalar = fit.fit_row(ctx, s, ref["Y_d_star"], ref["E_d_star"], ref["H_star"])
+        assert b.error < 1e-10 and scalar["fit_error"] < 1e-10
+        assert getattr(b.params, s.fit_field) == pytest.approx(scalar["x"][0], rel=1e-7)
+        assert b.params.drop_height_m == pytest.approx(scalar["x"][1], rel=1e-7)
+    # a row the drum cannot hold (its spring is too weak for the energy) fails cleanly
+    weak = fit.FitProblem(specs[1].base.replace(spring_max_force_N=200.0), "design_foot_force_N",
+                          ref["Y_d_star"], ref["E_d_star"], 11.3, ref["H_star"])
+    [r] = fit.fit_batch([weak], sim_dt=ctx.settings.sim_dt, duration_s=0.25)
+    assert r.params is None and r.error == math.inf

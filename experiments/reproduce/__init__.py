@@ -17,18 +17,21 @@ Run::
 Outputs (in ``--out``): PNG figures, CSV tables, ``REPORT.md`` (every number of the model beside
 the paper's, with the deviation and, for each number that does not reproduce, the reason) and
 ``results.json`` (what ``--json`` prints). The paper's printed values come from
-:mod:`experiments.paper_values`; nothing is fitted to them. The only fits are the paper's own
-(Eqs 35-36: lambda_1 and the drop height of every configuration, so that its E_d and Y_d equal
-the reference's).
+:mod:`experiments.paper_values`. Outside the ``calibration`` section nothing is fitted to them:
+the fits are the paper's own (Eqs 35-36: lambda_1 and the drop height of every configuration,
+so that its E_d and Y_d equal the reference's). The ``calibration`` section fits the values the
+paper does not give, within stated ranges, to Table 4 and reports what that does to the
+ranking of the designs; the model's defaults stay as they are.
 
 Layout: one module per section (``table2``, ``table4``, ``fig6``, ``fig8``, ``fig9``, ``fig10``,
-``fig11``, ``fig12``, ``optimisation``, ``rollouts``), each reading top to bottom as
-``compute(ctx)`` (simulations, returns data), ``plot`` (data to a figure file), ``describe``
-(data to the report's Markdown and the comparisons with the paper) and ``section(ctx)``, which
-runs the three and records the CSV and JSON outputs. They share :mod:`.context` (settings, the
-run's context, the comparisons), :mod:`.fit` (the iso-energetic fits of Eqs 35-36), :mod:`.style`
-(the plot style) and :mod:`.markdown` (numbers and tables); :mod:`.report` assembles REPORT.md,
-:mod:`.runner` runs the sections and :mod:`.cli` is the command line.
+``fig11``, ``fig12``, ``optimisation``, ``calibration``, ``rollouts``), each reading top to
+bottom as ``compute(ctx)`` (simulations, returns data), ``plot`` (data to a figure file),
+``describe`` (data to the report's Markdown and the comparisons with the paper) and
+``section(ctx)``, which runs the three and records the CSV and JSON outputs. They share
+:mod:`.context` (settings, the run's context, the comparisons), :mod:`.fit` (the iso-energetic
+fits of Eqs 35-36), :mod:`.style` (the plot style) and :mod:`.markdown` (numbers and tables);
+:mod:`.report` assembles REPORT.md, :mod:`.runner` runs the sections and :mod:`.cli` is the
+command line.
 
 Policies for the ``rollouts`` section are named as the environment's evaluation takes them:
 ``--policies passive-vrd,skyhook-ratchet,ppo`` (baselines, heuristics, shipped agents of

@@ -67,6 +67,12 @@ class Settings:
     rollout_history_duration_s: float  # time window of the rollouts' time-history figure
     rollout_mass_gravity_shape: tuple[int, int]  # (n_m, n_g) of the rollouts' maps
     rollout_ground_shape: tuple[int, int]  # (n_k, n_mu) of the rollouts' maps
+    calibration_popsize: int = 6  # differential evolution: population = popsize x values fitted
+    calibration_maxiter: int = 15  # generations after the first
+    calibration_polish: int = 150  # Nelder-Mead evaluations after differential evolution
+    calibration_samples: int = 256  # Sobol points of the space of rankings
+    calibration_margin_maxiter: int = 10  # generations of the search for the largest VRD margin
+    calibration_window_s: float = 0.25  # simulated time of a calibration drop (past inversion)
 
     @staticmethod
     def table5_shapes() -> tuple[tuple[int, int], tuple[int, int]]:
@@ -95,7 +101,8 @@ class Settings:
             history_duration_s=0.25, map_duration_s=0.3, mass_gravity_shape=(16, 10),
             ground_shape=(10, 10), chunk=4096, de_popsize=4, de_maxiter=3, seed=seed,
             rollout_history_duration_s=0.4, rollout_mass_gravity_shape=(5, 4),
-            rollout_ground_shape=(4, 4),
+            rollout_ground_shape=(4, 4), calibration_popsize=1, calibration_maxiter=1,
+            calibration_samples=8, calibration_margin_maxiter=1, calibration_polish=4,
         )
 
 

@@ -11,6 +11,7 @@ relative residuals of Eq 36). lambda_2 is reported as the effective drop D = H +
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,21 +20,26 @@ from scipy import optimize
 
 from vrd_gym.params import LanderParams
 from vrd_gym.physics.synthesis import synthesize
+from vrd_gym.simulation import SimulationError, simulate_batch
 
 from .. import paper_values as PV
 from .context import BASE, Context
 
 __all__ = [
     "LEG_MASS_FACTORS",
+    "FitProblem",
+    "FitResult",
     "RowSpec",
     "add_eps",
     "drop_for_stroke",
+    "fit_batch",
     "fit_row",
     "fit_rows",
     "leg_mass_base",
     "reference",
     "row_result",
     "row_specs",
+    "simulate_many",
 ]
 
 #: The leg-mass rows of Table 4: m_l = factor * m_l,ref.
@@ -259,3 +265,209 @@ def add_eps(rows: list[dict[str, Any]], refs: dict[bool, dict[str, Any]]) -> Non
             ref = refs[r["damped"]]
             r["eps_peak"] = r["peak_deceleration"] / ref["peak_deceleration"] - 1.0
             r["eps_eta"] = r["eta_E_eff"] / ref["eta_E_eff"] - 1.0
+
+
+# ====================================================================== batched fits ==
+# The same Eqs 35-36 for many rows at once (the calibration fits thousands): a damped Newton
+# iteration per row with forward-difference Jacobians, every row's simulations of an iteration
+# in one batched kernel call.
+@dataclass(frozen=True)
+class FitProblem:
+    """One row to fit: ``field`` (a LanderParams field, lambda_1) and the drop height so that
+    Y_d = ``y_star`` and E_d = ``e_star``; with ``field`` None the drop height alone, so that
+    Y_d = ``y_star`` (the reference)."""
+
+    base: LanderParams
+    field: str | None
+    y_star: float
+    e_star: float
+    lambda1: float  # the starting lambda_1 (ignored when field is None)
+    drop_height_m: float  # the starting H
+    dr_dlambda: tuple[float, float] | None = None  # a first guess of the Jacobian's lambda column
+
+    def make(self, lam: float, h: float) -> LanderParams | None:
+        """The row at (lambda_1, H), None where that is not a valid lander."""
+        change: dict[str, Any] = {"drop_height_m": float(h)}
+        if self.field is not None:
+            change[self.field] = float(lam)
+        try:
+            p = self.base.replace(**change)
+        except ValueError:
+            return None
+        # the synthesis' own condition (Eq 9's preload not negative): the spring must hold the
+        # stroke's energy F_c Y_d, checked here so that a batch does not stop at the synthesis
+        holds = p.design_foot_force_N * p.stroke_m <= p.spring_max_force_N**2 / (
+            2.0 * p.spring_stiffness_N_per_m)
+        return p if p.spring_model != "vrd" or holds else None
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """A fitted row: its parameters and metrics (None where the fit failed), max(eps_Y, eps_E)
+    of Eq 36 at the solution, and the Newton iterations it took."""
+
+    params: LanderParams | None
+    metrics: Any
+    error: float
+    iterations: int
+    dr_dlambda: tuple[float, float] | None = None  # the Jacobian's lambda column at the end
+
+
+def simulate_many(params: Sequence[LanderParams | None], *, sim_dt: float, duration_s: float,
+                  chunk: int = 4096) -> list[Any]:
+    """Metrics of every lander (None for a None entry or a lander whose state went non-finite),
+    in batched kernel calls of up to ``chunk`` landers."""
+    out: list[Any] = [None] * len(params)
+    idx = [i for i, p in enumerate(params) if p is not None]
+
+    def run(part: list[int]) -> None:
+        try:
+            ms = simulate_batch([params[i] for i in part], sim_dt=sim_dt, duration_s=duration_s)
+        except SimulationError:
+            if len(part) == 1:  # this lander alone went non-finite
+                return
+            half = len(part) // 2
+            run(part[:half])
+            run(part[half:])
+            return
+        for i, m in zip(part, ms, strict=True):
+            out[i] = m
+
+    for k in range(0, len(idx), chunk):
+        run(idx[k:k + chunk])
+    return out
+
+
+def _residuals(problems: Sequence[FitProblem], metrics: Sequence[Any]) -> np.ndarray:
+    """(n, 2): the signed relative residuals of Eq 36 (NaN where a drop failed or did not reach
+    its inversion point; the E column 0 for a drop-height-only problem)."""
+    r = np.full((len(problems), 2), np.nan)
+    for i, (pr, m) in enumerate(zip(problems, metrics, strict=True)):
+        if m is None or not m.inverted:
+            continue
+        r[i, 0] = (m.Y_d - pr.y_star) / pr.y_star
+        r[i, 1] = 0.0 if pr.field is None else (m.E_d - pr.e_star) / pr.e_star
+    return r
+
+
+def fit_batch(problems: Sequence[FitProblem], *, sim_dt: float, duration_s: float,
+              tol: float = 1e-9, max_iter: int = 25, rel_step: float = 1e-7,
+              max_halvings: int = 6, chunk: int = 4096) -> list[FitResult]:
+    """Eqs 35-36 for every problem at once, by Newton's method on the residuals of Eq 36 until
+    max(eps_Y, eps_E) < ``tol``.
+
+    Every point is simulated with a twin at H (1 + ``rel_step``), which gives the Jacobian's H
+    column by forward differences; the lambda_1 column comes from a forward difference at the
+    start (and after a rejected step) and is then updated along the steps (a secant update), so
+    that a point costs one drum synthesis where lambda_1 is the drum's design force (a problem
+    may bring a first guess of that column, e.g. from a neighbouring solution). Each step
+    is limited to half of each unknown and halved until the residual's norm falls (at most
+    ``max_halvings`` times). A row whose drops fail or that stalls keeps its best point; its
+    error says how far it got (inf where it never had a valid point).
+    """
+    n = len(problems)
+    if n == 0:
+        return []
+    two = np.array([p.field is not None for p in problems])
+    x = np.array([[p.lambda1 if p.field is not None else 1.0, p.drop_height_m]
+                  for p in problems], dtype=float)
+
+    def evaluate(which: np.ndarray, xs: np.ndarray) -> tuple[list[Any], np.ndarray, np.ndarray]:
+        """Metrics, residuals and dr/dH at the points ``xs`` of the problems ``which``."""
+        pts: list[LanderParams | None] = []
+        dh = rel_step * np.abs(xs[:, 1])
+        for j, i in enumerate(which):  # the twin right after its point: one synthesis for both
+            pts += [problems[i].make(xs[j, 0], xs[j, 1]),
+                    problems[i].make(xs[j, 0], xs[j, 1] + dh[j])]
+        ms = simulate_many(pts, sim_dt=sim_dt, duration_s=duration_s, chunk=chunk)
+        sub = [problems[i] for i in which]
+        r0, r1 = _residuals(sub, ms[0::2]), _residuals(sub, ms[1::2])
+        return ms[0::2], r0, (r1 - r0) / dh[:, None]
+
+    def lambda_column(which: np.ndarray) -> np.ndarray:
+        """dr/dlambda_1 by a forward difference at the current points of ``which``."""
+        dl = rel_step * np.maximum(np.abs(x[which, 0]), 1e-6)
+        pts = [problems[i].make(x[i, 0] + dl[j], x[i, 1]) for j, i in enumerate(which)]
+        ms = simulate_many(pts, sim_dt=sim_dt, duration_s=duration_s, chunk=chunk)
+        return (_residuals([problems[i] for i in which], ms) - r[which]) / dl[:, None]
+
+    everyone = np.arange(n)
+    metrics, r, col_h = evaluate(everyone, x)
+    col_l = np.array([p.dr_dlambda if p.dr_dlambda is not None else (0.0, 0.0)
+                      for p in problems], dtype=float)
+    # rows whose lambda_1 column must be differenced (again)
+    stale = two & np.array([p.dr_dlambda is None for p in problems])
+    norm = np.where(np.isfinite(r).all(1), np.sqrt((r**2).sum(1)), np.inf)
+    err = np.where(np.isfinite(norm), np.abs(r).max(1), np.inf)
+    active = np.isfinite(err) & (err >= tol)
+    iterations = np.zeros(n, dtype=int)
+    fresh = ~two  # the Jacobian was differenced at the current point (H only: always)
+    for _ in range(max_iter):
+        fd = np.flatnonzero(active & stale)
+        if fd.size:
+            col_l[fd] = lambda_column(fd)
+            stale[fd] = False
+            fresh[fd] = True
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        iterations[idx] += 1
+        step = np.zeros((idx.size, 2))
+        ok = np.isfinite(col_h[idx]).all(1) & np.isfinite(col_l[idx]).all(1)
+        for k, i in enumerate(idx):
+            if not ok[k]:
+                continue
+            if two[i]:
+                jac = np.column_stack([col_l[i], col_h[i]])
+                if abs(np.linalg.det(jac)) < 1e-300:
+                    ok[k] = False
+                    continue
+                step[k] = np.linalg.solve(jac, -r[i])
+            elif col_h[i, 0] != 0.0:
+                step[k, 1] = -r[i, 0] / col_h[i, 0]
+            else:
+                ok[k] = False
+        # at most half of each unknown per step (keeps lambda_1 and H positive)
+        limit = 0.5 * np.abs(x[idx])
+        scale = np.min(np.where(np.abs(step) > limit, limit / np.maximum(np.abs(step), 1e-300),
+                                1.0), axis=1)
+        step *= scale[:, None]
+        trying = ok.copy()
+        halved = np.zeros(idx.size, dtype=bool)
+        t = 1.0
+        for _ in range(max_halvings + 1):
+            tk = np.flatnonzero(trying)
+            if tk.size == 0:
+                break
+            rows = idx[tk]
+            xt = x[rows] + t * step[tk]
+            mt, rt, ht = evaluate(rows, xt)
+            nt = np.where(np.isfinite(rt).all(1) & np.isfinite(ht).all(1),
+                          np.sqrt((rt**2).sum(1)), np.inf)
+            for j in np.flatnonzero(nt < norm[rows]):
+                i, k = rows[j], tk[j]
+                dl, dh = xt[j] - x[i]
+                if two[i] and not halved[k] and dl != 0.0:  # secant along the step
+                    col_l[i] = (rt[j] - r[i] - 0.5 * (col_h[i] + ht[j]) * dh) / dl
+                    fresh[i] = False
+                elif two[i]:
+                    stale[i] = True
+                x[i], r[i], col_h[i], norm[i], metrics[i] = xt[j], rt[j], ht[j], nt[j], mt[j]
+                err[i] = np.abs(rt[j]).max()
+                trying[k] = False
+            halved[trying] = True
+            t *= 0.5
+        # no step, or no step that lowered the residual: with a secant Jacobian, difference it
+        # afresh and try again; with a fresh one, the row has stalled
+        failed = idx[~ok | trying]
+        retry = failed[~fresh[failed]]
+        stale[retry] = True
+        active[failed[fresh[failed]]] = False
+        active &= err >= tol
+    results = []
+    for i, pr in enumerate(problems):
+        p = pr.make(x[i, 0], x[i, 1]) if np.isfinite(err[i]) else None
+        results.append(FitResult(p, metrics[i] if p is not None else None, float(err[i]),
+                                 int(iterations[i]),
+                                 (float(col_l[i, 0]), float(col_l[i, 1])) if two[i] else None))
+    return results

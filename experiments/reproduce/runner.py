@@ -11,7 +11,19 @@ from typing import Any
 
 from vrd_gym.jsonsafe import json_safe
 
-from . import fig6, fig8, fig9, fig10, fig11, fig12, optimisation, rollouts, table2, table4
+from . import (
+    calibration,
+    fig6,
+    fig8,
+    fig9,
+    fig10,
+    fig11,
+    fig12,
+    optimisation,
+    rollouts,
+    table2,
+    table4,
+)
 from .context import Context, Progress, Settings
 from .fit import reference
 from .report import display_path, write_report
@@ -29,6 +41,7 @@ SECTION_FUNCS: dict[str, Callable[[Context], None]] = {
     "fig11": fig11.section,
     "fig12": fig12.section,
     "optimisation": optimisation.section,
+    "calibration": calibration.section,
     "rollouts": rollouts.section,
 }
 SECTIONS: tuple[str, ...] = tuple(SECTION_FUNCS)
