@@ -129,7 +129,7 @@ def test_seeds_options_and_invalid_arguments():
     with pytest.raises(ValueError, match="num_envs"):
         VRDLanderVectorEnv(0)
     with pytest.raises(ValueError, match="autoreset_mode"):
-        VRDLanderVectorEnv(2, autoreset_mode="Disabled")
+        VRDLanderVectorEnv(2, autoreset_mode="never")
     with pytest.raises(ValueError, match="c_max"):
         VRDLanderVectorEnv(2, c_max=-1.0)
     with pytest.raises(ValueError, match="actions"):

@@ -13,6 +13,8 @@ stable-baselines3 (and so torch) is imported only when :func:`make_vec_env` is c
     from vrd_gym.sb3 import make_vec_env
 
     venv = make_vec_env(8, seed=0, domain="table5")
+    # or, with the settings as one object:
+    venv = make_vec_env(8, seed=0, config=EnvConfig(domain="table5"))
     PPO("MlpPolicy", venv).learn(100_000)
 """
 
@@ -24,6 +26,8 @@ from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
+
+from .envs._config import EnvConfig
 
 __all__ = ["make_vec_env"]
 
@@ -113,18 +117,21 @@ def _adapter_class() -> type:
     return VRDLanderSB3VecEnv
 
 
-def make_vec_env(n_envs: int, seed: int | None = None, **env_kwargs: Any) -> Any:
+def make_vec_env(n_envs: int, seed: int | None = None, *, config: EnvConfig | None = None,
+                 **env_kwargs: Any) -> Any:
     """A stable-baselines3 ``VecEnv`` of ``n_envs`` landers on the batched kernel.
 
     ``seed`` seeds sub-environment ``i`` with ``seed + i`` at the first reset (as
-    stable-baselines3's own ``make_vec_env`` does); ``env_kwargs`` are the arguments of
-    :class:`~vrd_gym.envs.lander.VRDLanderEnv` (and ``max_episode_steps``, ``parallel`` of the
-    vector environment). The result is wrapped in ``VecMonitor``, so that training logs the
-    episode returns and lengths.
+    stable-baselines3's own ``make_vec_env`` does); the environment's settings are ``config``
+    (a :class:`~vrd_gym.envs.EnvConfig`) or ``env_kwargs``, the arguments of
+    :class:`~vrd_gym.envs.lander.VRDLanderEnv` (not both), and ``env_kwargs`` also takes
+    ``parallel`` of the vector environment. The result is wrapped in ``VecMonitor``, so that
+    training logs the episode returns and lengths.
     """
+    # stable-baselines3 (and torch) are optional dependencies: imported on use only
     from stable_baselines3.common.vec_env import VecMonitor
 
-    venv = _adapter_class()(n_envs, **env_kwargs)
+    venv = _adapter_class()(n_envs, config=config, **env_kwargs)
     if seed is not None:
         venv.seed(seed)
     return VecMonitor(venv)

@@ -1,12 +1,17 @@
 """The validated settings shared by the single and the vector environment.
 
-:class:`EnvConfig` checks every constructor argument (a bad one raises ValueError naming it),
-builds the spaces, and fills the per-lander row of the compiled step (``_step.F_*``) for an
-episode's parameters.
+:class:`EnvConfig` (public as ``vrd_gym.envs.EnvConfig``) checks every constructor argument (a
+bad one raises ValueError naming it), builds the spaces and the observation layout, and fills
+the per-lander row of the compiled step (``_step.F_*``) for an episode's parameters. It is the
+one object that carries an environment configuration: the environments take it as
+``config=`` (or the same settings as keywords, not both), and the policies and the benchmark
+pass it around instead of keyword dictionaries (:meth:`EnvConfig.replace` derives one from
+another).
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -24,6 +29,7 @@ from ..physics.metrics import (
 from ..simulation import DEFAULT_SIM_DT, LanderBatch
 from . import _step as S
 from .domain import Domain, DomainSpec
+from .observation import PARAM_CHANNELS, ObservationLayout, lander_observation_layout
 
 __all__ = [
     "DEFAULT_C_MAX",
@@ -51,13 +57,9 @@ DEFAULT_SETTLE_CLEARANCE = 0.01
 #: Reward weights (see the Rewards section of VRDLanderEnv).
 DEFAULT_WEIGHTS = {"w_peak": 1.0, "w_rebound": 1.0, "w_bottom": 1.0, "w_crash": 10.0}
 
-#: Scales of the privileged parameter observations (observe_params=True).
-PARAM_OBS_SCALES: tuple[tuple[str, float], ...] = (
-    ("lander_mass_kg", 1.0),
-    ("gravity_m_s2", 9.81),
-    ("ground_stiffness_N_per_m", 4000.0),
-    ("ground_friction", 1.0),
-    ("touchdown_speed_m_s", 5.0),
+#: Scales of the privileged parameter observations (observe_params=True), from the layout.
+PARAM_OBS_SCALES: tuple[tuple[str, float], ...] = tuple(
+    (name, scale) for name, scale, _unit, _what in PARAM_CHANNELS
 )
 assert len(PARAM_OBS_SCALES) == S.N_PARAM_OBS
 
@@ -105,8 +107,32 @@ def _spec(name: str, value: Any) -> Any:
     return _number(name, value, low=0.0)
 
 
+def _same(value: Any, default: Any) -> bool:
+    """``value`` is the default (equal and of the same type: 0 is not False)."""
+    if value is default:
+        return True
+    if isinstance(value, np.ndarray) or type(value) is not type(default):
+        return False
+    return bool(value == default)
+
+
 class EnvConfig:
-    """Every setting of a VRD lander environment, validated."""
+    """Every setting of a VRD lander environment, validated.
+
+    The arguments are those of :class:`~vrd_gym.envs.lander.VRDLanderEnv` (its Arguments table)
+    but ``render_mode``. The configuration is immutable: :meth:`replace` gives a new one with
+    some settings changed, :attr:`kwargs` the settings that differ from the defaults.
+
+    ```python
+    >>> from vrd_gym.envs import EnvConfig, VRDLanderVectorEnv
+    >>> cfg = EnvConfig(domain="table5", w_crash=5.0)
+    >>> cfg.replace(spring="linear")
+    EnvConfig(spring='linear', domain='table5', w_crash=5.0)
+    >>> VRDLanderVectorEnv(4, config=cfg).config is cfg
+    True
+
+    ```
+    """
 
     def __init__(
         self,
@@ -133,6 +159,9 @@ class EnvConfig:
         settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
         max_episode_steps: int | None = DEFAULT_MAX_EPISODE_STEPS,
     ):
+        self._arguments: dict[str, Any] = {
+            name: value for name, value in locals().items() if name in _ARGUMENT_NAMES
+        }
         if action_mode not in S.ACTION_MODES:
             raise ValueError(
                 f"action_mode = {action_mode!r} is not one of {', '.join(S.ACTION_MODES)}"
@@ -179,9 +208,12 @@ class EnvConfig:
         if not isinstance(observe_params, (bool, np.bool_)):
             raise ValueError(f"observe_params must be True or False; got {observe_params!r}")
         self.observe_params = bool(observe_params)
+        layout = lander_observation_layout(self.c_max, self.observe_params)
+        self.observation_layout: ObservationLayout = layout
         noise = np.asarray(sensor_noise, dtype=np.float64)
-        if noise.ndim == 0:
-            noise = np.array([float(noise)] * 5 + [0.0] * (S.N_BASE_OBS - 5))
+        if noise.ndim == 0:  # the continuous sensors
+            noise = np.array([float(noise) if ch.sensor else 0.0
+                              for ch in layout.channels[: S.N_BASE_OBS]])
         if noise.shape != (S.N_BASE_OBS,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
             raise ValueError(
                 f"sensor_noise = {sensor_noise!r} must be a standard deviation >= 0 or "
@@ -204,16 +236,55 @@ class EnvConfig:
         self.max_episode_steps = max_episode_steps
         self.settle_steps = max(1, math.ceil(self.settle_time / self.ctrl_dt - 1e-9))
 
-        self.obs_dim = S.N_BASE_OBS + (S.N_PARAM_OBS if self.observe_params else 0)
-        b = S.OBS_BOUND
-        low = np.array([-b, -b, -b, -b, -b, 0, 0, 0, 0], dtype=np.float32)
-        high = np.array([b, b, b, b, b, 1, 1, b, b], dtype=np.float32)
-        if self.observe_params:
-            low = np.concatenate([low, np.zeros(S.N_PARAM_OBS, np.float32)])
-            high = np.concatenate([high, np.full(S.N_PARAM_OBS, b, np.float32)])
-        self.obs_low = low
-        self.obs_high = high
+        self.obs_dim = layout.dim
+        assert self.obs_dim == S.N_BASE_OBS + (S.N_PARAM_OBS if self.observe_params else 0)
+        self.obs_low = layout.low
+        self.obs_high = layout.high
         self._row_of = ParamsCache(self._compute_row)  # a repeated parameter set: one copy
+
+    # -------------------------------------------------------------- the arguments --
+    @property
+    def arguments(self) -> dict[str, Any]:
+        """Every constructor argument, as given (defaults included); a copy."""
+        return dict(self._arguments)
+
+    @property
+    def kwargs(self) -> dict[str, Any]:
+        """The constructor arguments that differ from their defaults: ``EnvConfig(**kwargs)``
+        is this configuration."""
+        return {k: v for k, v in self._arguments.items() if not _same(v, _DEFAULTS[k])}
+
+    def replace(self, **changes: Any) -> EnvConfig:
+        """A new configuration: this one with ``changes`` (constructor arguments) applied."""
+        unknown = [k for k in changes if k not in _ARGUMENT_NAMES]
+        if unknown:
+            raise ValueError(f"unknown environment argument(s) {', '.join(map(repr, unknown))}; "
+                             f"valid: {', '.join(_ARGUMENT_NAMES)}")
+        return EnvConfig(**{**self._arguments, **changes})
+
+    @classmethod
+    def resolve(cls, config: EnvConfig | None, **keywords: Any) -> EnvConfig:
+        """The configuration of an environment built with ``config=`` or with keywords: the
+        given ``config`` (every keyword must then be at its default: one or the other, not
+        both), else ``EnvConfig(**keywords)``."""
+        if config is None:
+            return cls(**keywords)
+        if not isinstance(config, EnvConfig):
+            raise ValueError(f"config must be an EnvConfig or None; got {config!r}")
+        given = [k for k, v in keywords.items() if not _same(v, _DEFAULTS[k])]
+        if given:
+            raise ValueError(f"give config= or the environment keywords, not both; got config= "
+                             f"and {', '.join(f'{k}={keywords[k]!r}' for k in given)}")
+        return config
+
+    @property
+    def time_limit_s(self) -> float:
+        """The episode's time limit [s]: ``max_episode_steps`` control steps (inf: none)."""
+        steps = self.max_episode_steps
+        return math.inf if steps is None else steps * self.ctrl_dt
+
+    def __repr__(self) -> str:
+        return f"EnvConfig({', '.join(f'{k}={v!r}' for k, v in self.kwargs.items())})"
 
     # ------------------------------------------------------------------------- spaces --
     def action_space(self) -> spaces.Box:
@@ -333,3 +404,11 @@ class EnvConfig:
             + w["w_bottom"] * float(info["bottomed_out"])
             + w["w_crash"] * float(info["crashed"])
         )
+
+
+#: The constructor arguments of EnvConfig, in order, and their defaults.
+_DEFAULTS: dict[str, Any] = {
+    name: p.default for name, p in inspect.signature(EnvConfig.__init__).parameters.items()
+    if name != "self"
+}
+_ARGUMENT_NAMES: tuple[str, ...] = tuple(_DEFAULTS)

@@ -21,6 +21,16 @@ import numpy as np
 
 from ..physics import kernel as K
 from ..physics import metrics as M
+from . import observation as _observation
+from .observation import (
+    ACCEL_SCALE_M_S2,
+    HEIGHT_SCALE_M,
+    N_BASE_OBS,
+    OBS_BOUND,
+    RATE_SCALE_RAD_S,
+    TIME_SCALE_S,
+    VELOCITY_SCALE_M_S,
+)
 
 __all__ = [
     "ACTION_MODES",
@@ -83,14 +93,9 @@ N_PARAM_OBS = 5
 N_F = F_XPARAM + N_PARAM_OBS
 
 # ------------------------------------------------------------------ the observation --
-N_BASE_OBS = 9
-#: Bound of the continuous observation components; values beyond it saturate (a sensor's range).
-OBS_BOUND = 10.0
-HEIGHT_SCALE_M = 0.25
-VELOCITY_SCALE_M_S = 5.0
-ACCEL_SCALE_M_S2 = 100.0
-RATE_SCALE_RAD_S = 50.0
-TIME_SCALE_S = 1.0
+# The channels' scales (imported above) and their order are the observation layout's, defined
+# once in observation.py; the privileged channels are the row's F_XPARAM block.
+assert _observation.N_PARAM_OBS == N_PARAM_OBS
 
 _A_PEAK_DEC = K.A_PEAK_DEC
 _A_INVERTED = K.A_INVERTED
@@ -106,19 +111,21 @@ _run_block = K.run_block
 
 
 def _kernel_fingerprint() -> int:
-    """A number that changes whenever the source of the physics kernel or the metrics does.
+    """A number that changes whenever the source of the physics kernel, the metrics or the
+    observation layout (its scales) does.
 
     numba's cache checks only the source file of the cached function itself, not of the
     functions it calls, so a cached control step would keep a stale copy of the kernel. The
     fingerprint is captured in the closures below, and numba keys its cache on closure values.
     """
     sha = hashlib.sha256()
-    for module, compiled in ((K, K.run_block), (M, M.metrics_row)):
+    for module, compiled in ((K, K.run_block), (M, M.metrics_row), (_observation, None)):
         try:
             with open(module.__file__, "rb") as fh:
                 sha.update(fh.read())
         except OSError:  # no readable source: fall back to the compiled function's identity
-            sha.update(repr(compiled.py_func.__code__.co_code).encode())
+            if compiled is not None:
+                sha.update(repr(compiled.py_func.__code__.co_code).encode())
     digest = sha.hexdigest()
     return int(digest[:15], 16)
 

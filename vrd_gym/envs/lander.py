@@ -25,6 +25,7 @@ from ._config import (
     EnvConfig,
 )
 from .domain import DomainSpec
+from .observation import ObservationLayout
 from .render import HumanViewer, LanderRenderer
 
 __all__ = ["VRDLanderEnv"]
@@ -197,6 +198,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     | Parameter                | Type                     | Default             | Description |
     |--------------------------|--------------------------|---------------------|-------------|
     | `render_mode`            | str or None              | `None`              | `"rgb_array"` (uint8 frames), `"human"` (a window, a frame per step at 50 fps: 20x slow motion) |
+    | `config`                 | EnvConfig or None        | `None`              | every setting below as one `vrd_gym.envs.EnvConfig` (then leave the keywords below at their defaults) |
     | `action_mode`            | str                      | `"damping+ratchet"` | also `"damping"`, `"ratchet"` |
     | `spring`                 | str or None              | `None` (`"vrd"`)    | one of `vrd_gym.SPRING_MODELS` |
     | `damped`                 | bool or None             | `None` (True)       | the passive hinge damping of Table 2 is present |
@@ -215,7 +217,11 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     | `settle_clearance`       | float                    | 0.01                | [m], see Episode End |
     | `max_episode_steps`      | int or None              | 1500                | the environment's own step limit (None: none) |
 
-    Invalid arguments raise `ValueError` naming the argument.
+    Invalid arguments raise `ValueError` naming the argument. The settings can be given as one
+    object instead, `VRDLanderEnv(config=EnvConfig(domain="table5"))` (the same arguments,
+    validated once; `vrd_gym.envs.EnvConfig`), but not both ways at once. The channels of the
+    observation by name, with their scales, are `env.unwrapped.observation_layout`
+    (`vrd_gym.envs.ObservationLayout`: `decode(obs)` gives the physical values by name).
 
     ## Vectorized environment
 
@@ -242,6 +248,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         self,
         render_mode: str | None = None,
         *,
+        config: EnvConfig | None = None,
         action_mode: str = "damping+ratchet",
         spring: str | None = None,
         damped: bool | None = None,
@@ -270,8 +277,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"{', '.join(self.metadata['render_modes'])} or None"
             )
         self.render_mode = render_mode
-        self.config = EnvConfig(
-            action_mode=action_mode, spring=spring, damped=damped, domain=domain,
+        self.config = EnvConfig.resolve(
+            config, action_mode=action_mode, spring=spring, damped=damped, domain=domain,
             drop_height=drop_height, touchdown_velocity=touchdown_velocity, params=params,
             c_min=c_min, c_max=c_max, ctrl_dt=ctrl_dt, sim_dt=sim_dt, w_peak=w_peak,
             w_rebound=w_rebound, w_bottom=w_bottom, w_crash=w_crash,
@@ -377,6 +384,11 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     def state(self) -> np.ndarray:
         """The physical state (y [m], y' [m/s], varphi [rad], varphi' [rad/s]), a copy."""
         return self._state[0].copy()
+
+    @property
+    def observation_layout(self) -> ObservationLayout:
+        """The observation's channels by name, with their scales (decode, encode)."""
+        return self.config.observation_layout
 
     # ---------------------------------------------------------------------- helpers --
     def _last_step_info(self) -> dict[str, Any]:

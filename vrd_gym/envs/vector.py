@@ -27,6 +27,7 @@ from ._config import (
     EnvConfig,
 )
 from .domain import DomainSpec
+from .observation import ObservationLayout
 from .render import LanderRenderer
 
 __all__ = ["VRDLanderVectorEnv"]
@@ -36,6 +37,9 @@ __all__ = ["VRDLanderVectorEnv"]
 #: from 128 landers on the threads are faster, even with a busy process on the other core.
 PARALLEL_MIN_ENVS = 128
 PARALLEL_MIN_THREADS = 2
+
+_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
+_MODE_NAMES = "AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP or AutoresetMode.DISABLED"
 
 
 class VRDLanderVectorEnv(VectorEnv):
@@ -52,19 +56,27 @@ class VRDLanderVectorEnv(VectorEnv):
     returns its first observation with reward 0 and both flags False. ``autoreset_mode=
     AutoresetMode.SAME_STEP`` resets in the same step instead and puts the final observation
     and info in ``info["final_obs"]`` and ``info["final_info"]``, as Gymnasium's
-    ``SyncVectorEnv`` does. Truncation at ``max_episode_steps`` (1500 by default, the
-    registered limit) is done here, not by a wrapper.
+    ``SyncVectorEnv`` does. ``AutoresetMode.DISABLED`` never resets by itself: a
+    sub-environment whose episode has ended sits out the steps that follow (its action is
+    ignored, it returns its last observation with reward 0 and both flags False, and costs no
+    computation) until ``reset()`` resets it (with ``options["reset_mask"]``, only some);
+    this is how :func:`vrd_gym.policies.rollout` runs a batch of episodes to their ends.
+    Truncation at ``max_episode_steps`` (1500 by default, the registered limit) is done here,
+    not by a wrapper.
 
     ``info`` is Gymnasium's vector form: for every key of a finishing sub-environment's
     ``info`` (the episode's metrics, see ``VRDLanderEnv``), an array over the sub-environments
     and a boolean mask ``"_key"``; steps where none finishes return an empty dict.
 
-    All other arguments are those of ``VRDLanderEnv``. ``parallel`` chooses numba's
+    All other arguments are those of ``VRDLanderEnv`` (``config=``, an
+    :class:`~vrd_gym.envs.EnvConfig`, or the keywords, not both). ``parallel`` chooses numba's
     multi-threaded loop (True), the serial one (False) or decides from the batch size (None);
     the results are the same (None: threads from 128 landers on, with at least 2 numba threads).
     ``reset(options=...)`` applies the options to every
     sub-environment's next episode (and takes ``"reset_mask"`` to reset only some, in the
-    same-step mode).
+    same-step and the disabled mode); ``options["params"]`` may be one
+    :class:`~vrd_gym.params.LanderParams` for every sub-environment or a sequence of
+    ``num_envs`` of them, one each.
     """
 
     metadata = {
@@ -81,6 +93,7 @@ class VRDLanderVectorEnv(VectorEnv):
         render_mode: str | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         parallel: bool | None = None,
+        config: EnvConfig | None = None,
         action_mode: str = "damping+ratchet",
         spring: str | None = None,
         damped: bool | None = None,
@@ -110,19 +123,13 @@ class VRDLanderVectorEnv(VectorEnv):
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
-            raise ValueError(
-                f"autoreset_mode = {autoreset_mode!r} must be AutoresetMode.NEXT_STEP or "
-                "AutoresetMode.SAME_STEP"
-            ) from None
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(
-                f"autoreset_mode = {autoreset_mode!r} must be AutoresetMode.NEXT_STEP or "
-                "AutoresetMode.SAME_STEP"
-            )
+            raise ValueError(f"autoreset_mode = {autoreset_mode!r} must be {_MODE_NAMES}") from None
+        if mode not in _MODES:
+            raise ValueError(f"autoreset_mode = {autoreset_mode!r} must be {_MODE_NAMES}")
         if parallel is not None and not isinstance(parallel, (bool, np.bool_)):
             raise ValueError(f"parallel must be True, False or None; got {parallel!r}")
-        self.config = EnvConfig(
-            action_mode=action_mode, spring=spring, damped=damped, domain=domain,
+        self.config = EnvConfig.resolve(
+            config, action_mode=action_mode, spring=spring, damped=damped, domain=domain,
             drop_height=drop_height, touchdown_velocity=touchdown_velocity, params=params,
             c_min=c_min, c_max=c_max, ctrl_dt=ctrl_dt, sim_dt=sim_dt, w_peak=w_peak,
             w_rebound=w_rebound, w_bottom=w_bottom, w_crash=w_crash,
@@ -157,6 +164,7 @@ class VRDLanderVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._pending_resets = 0  # sub-environments that autoreset at the next step
         self._never = np.zeros(n, dtype=np.bool_)
+        self._finished = np.zeros(n, dtype=np.bool_)  # (the disabled mode) ended, not reset
         self._noise = cfg.sensor_noise
         self._reset_done = False
         self._last_obs = np.zeros((n, cfg.obs_dim), np.float32)
@@ -185,6 +193,7 @@ class VRDLanderVectorEnv(VectorEnv):
                     f"got {len(seeds)}"
                 )
         options = dict(options) if options else {}
+        per_env = self._per_env_params(options)
         mask = options.pop("reset_mask", None)
         if mask is None:
             mask = np.ones(n, dtype=np.bool_)
@@ -201,8 +210,10 @@ class VRDLanderVectorEnv(VectorEnv):
                 continue
             if seeds[i] is not None or self._rngs[i] is None:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
-            self._reset_one(i, obs[i], options)
+            self._reset_one(i, obs[i], options if per_env is None else
+                            {**options, "params": per_env[i]})
         self._autoreset[mask] = False
+        self._finished[mask] = False
         self._pending_resets = int(self._autoreset.sum())
         self._reset_done = True
         self._last_obs = obs
@@ -226,12 +237,15 @@ class VRDLanderVectorEnv(VectorEnv):
         term = np.zeros(n, np.bool_)
         trunc = np.zeros(n, np.bool_)
         same_step = self.autoreset_mode is AutoresetMode.SAME_STEP
-        skip = self._never if same_step else self._autoreset
+        disabled = self.autoreset_mode is AutoresetMode.DISABLED
+        skip = self._never if same_step else self._finished if disabled else self._autoreset
         if not np.isfinite(a).all():
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1) & ~skip)
             if bad.size:
                 raise ValueError(f"actions of sub-environment(s) {bad.tolist()} are not finite")
-        if self._pending_resets and not same_step:
+        if disabled:
+            obs[skip] = self._last_obs[skip]  # sitting out: the last observation
+        elif self._pending_resets and not same_step:
             for i in np.flatnonzero(skip):
                 self._reset_one(int(i), obs[i], None)
         n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a,
@@ -256,7 +270,10 @@ class VRDLanderVectorEnv(VectorEnv):
                     self._reset_one(int(i), obs[i], None)
                 infos = {"final_obs": final_obs, "_final_obs": done.copy(), "final_info": infos,
                          "_final_info": done.copy()}
-        self._autoreset = done if not same_step else self._never
+        if disabled:
+            self._finished = self._finished | done
+        else:
+            self._autoreset = done if not same_step else self._never
         self._last_obs = obs
         return obs, rew, term, trunc, infos
 
@@ -285,6 +302,40 @@ class VRDLanderVectorEnv(VectorEnv):
         """The physical states, (num_envs, 4): y [m], y' [m/s], varphi [rad], varphi' [rad/s]."""
         return self._batch.state.copy()
 
+    @property
+    def observation_layout(self) -> ObservationLayout:
+        """The observation's channels by name, with their scales (decode, encode)."""
+        return self.config.observation_layout
+
+    def quantities(self) -> dict[str, np.ndarray]:
+        """The physical quantities of every sub-environment now, by name, arrays
+        ``(num_envs,)`` in SI units (what a rollout's histories record):
+
+        * ``t`` [s]: time since touchdown (control steps taken x ``ctrl_dt``);
+        * ``y`` [m], ``vy`` [m/s]: the chassis' (hinge's) height and vertical velocity;
+        * ``phi`` [rad]: the leg's deflection; ``theta`` [rad]: its angle to the horizontal;
+        * ``acc`` [m/s^2]: the chassis' ``y''`` over the last control step (up > 0), 0 before
+          the first;
+        * ``damping`` [N m s/rad]: the hinge damping in force during the last step (passive plus
+          commanded);
+        * ``ratchet``: 1 if the ratchet was engaged during the last step, else 0.
+        """
+        st = self._batch.state
+        f = self._f
+        steps = f[:, S.F_STEPS]
+        stepped = steps > 0.0
+        acc = np.where(stepped, (st[:, 1] - f[:, S.F_VY0]) / f[:, S.F_CTRLDT], 0.0)
+        return {
+            "t": steps * f[:, S.F_CTRLDT],
+            "y": st[:, 0].copy(),
+            "vy": st[:, 1].copy(),
+            "phi": st[:, 2].copy(),
+            "theta": f[:, S.F_TH0] + st[:, 2],
+            "acc": acc,
+            "damping": f[:, S.F_CPASSIVE] + f[:, S.F_C_NOW],
+            "ratchet": f[:, S.F_RATCHET_NOW].copy(),
+        }
+
     # ---------------------------------------------------------------------- helpers --
     def _reset_one(self, i: int, obs_row: np.ndarray, options: dict[str, Any] | None) -> None:
         rng = self._rngs[i]
@@ -301,6 +352,20 @@ class VRDLanderVectorEnv(VectorEnv):
         y_td = float(self._batch.state0[i, 0])
         self._view_height[i] = min(max(y_td + min(p.effective_drop_height_m, 1.0) + 0.15, 0.45),
                                    1.4)
+
+    def _per_env_params(self, options: dict[str, Any]) -> list[LanderParams] | None:
+        """``options["params"]`` as one parameter set per sub-environment, or None when it is a
+        single one (or absent)."""
+        given = options.get("params")
+        if given is None or isinstance(given, LanderParams):
+            return None
+        if not isinstance(given, Sequence) or isinstance(given, str):
+            raise ValueError("options['params'] must be a LanderParams or a sequence of "
+                             f"{self.num_envs} of them; got {type(given).__name__}")
+        if len(given) != self.num_envs:
+            raise ValueError(f"options['params'] must hold {self.num_envs} LanderParams (one "
+                             f"per sub-environment); got {len(given)}")
+        return list(given)
 
     def _coerce_actions(self, actions: Any) -> np.ndarray:
         try:
