@@ -5,7 +5,7 @@
     python -m agents.evaluate --policies runs/ppo_seed1/final --json
     python -m agents.evaluate --out results
 
-Everything happens in :mod:`vrd_gym.evaluation`; this module only points ``--agents-dir`` at the
+Everything happens in :mod:`vrd_gym.benchmark`; this module only points ``--agents-dir`` at the
 agents shipped in this repository (``agents/pretrained``), wherever it is run from.
 """
 
@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from vrd_gym.evaluation import add_arguments, run_from_args
+from vrd_gym.benchmark.cli import add_arguments, run_from_args
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 

@@ -41,7 +41,12 @@ from typing import Any
 import numpy as np
 import yaml
 
+import vrd_gym
 from vrd_gym import ENV_ID
+from vrd_gym.benchmark import episode_records, summarise
+from vrd_gym.envs import EnvConfig
+from vrd_gym.policies import AgentPolicy, rollout
+from vrd_gym.sb3 import make_vec_env
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
@@ -203,7 +208,7 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
                       frame_stack: int) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415
 
-    from vrd_gym.evaluation import AgentPolicy, run_episodes, summarise  # noqa: PLC0415
+    eval_config = EnvConfig(**eval_kwargs)
 
     class LandingMetricsCallback(BaseCallback):
         """Every ``eval_freq`` steps, the deterministic policy on a fixed set of landings;
@@ -230,8 +235,8 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
             self._last = self.num_timesteps
             policy = AgentPolicy(self.model, self.model.get_vec_normalize_env(),
                                  action_repeat=action_repeat, frame_stack=frame_stack)
-            batch = run_episodes(policy, n_episodes, seed=EVAL_SEED, env_kwargs=eval_kwargs)
-            m = summarise(batch.infos)
+            run = rollout(policy, eval_config, n_episodes=n_episodes, seed=EVAL_SEED)
+            m = summarise(episode_records(run.infos, policy.env_config(eval_config)))
             buf = self.model.ep_info_buffer
             train_return = (sum(e["r"] for e in buf) / len(buf)) if buf else float("nan")
             row = {"timesteps": self.num_timesteps, "time_s": time.perf_counter() - T0,
@@ -284,8 +289,6 @@ def train(
     from stable_baselines3 import PPO, SAC  # noqa: PLC0415
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback  # noqa: PLC0415
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize  # noqa: PLC0415
-
-    from vrd_gym.sb3 import make_vec_env  # noqa: PLC0415
 
     global T0
     T0 = time.perf_counter()
@@ -368,8 +371,6 @@ def _versions() -> dict[str, str]:
     import gymnasium  # noqa: PLC0415
     import stable_baselines3  # noqa: PLC0415
     import torch  # noqa: PLC0415
-
-    import vrd_gym  # noqa: PLC0415
 
     return {"python": platform.python_version(), "torch": torch.__version__,
             "stable_baselines3": stable_baselines3.__version__,

@@ -5,7 +5,7 @@
 Three landings: the nominal drop (Table 2, H = 0.5 m), a light body (the Moon's gravity,
 otherwise Table 2) and a heavy lander on stiff ground (the Table 5 upper ends: chassis mass
 1.88 kg, ground stiffness 8000 N/m, Earth's gravity). For each, the oracle
-(:mod:`vrd_gym.oracle`, its optimised open-loop schedule, from the cache when there), the
+(:mod:`vrd_gym.policies.oracle`, its optimised open-loop schedule, from the cache when there), the
 heuristic controller of the same (VRD) leg with the best return on that landing, and the agent
 of ``--agents-dir`` with the best return (one with the VRD leg if there is one, else the best of
 the others, its leg named; none if there are no agents or stable-baselines3 is missing).
@@ -31,12 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from vrd_gym.baselines import Policy
-from vrd_gym.evaluation import DEFAULT_AGENTS_DIR, load_agent, shipped_agents
-from vrd_gym.heuristics import get_heuristic, heuristic_names
-from vrd_gym.oracle import OraclePolicy
-from vrd_gym.params import GRAVITY_PRESETS, LanderParams
+from vrd_gym.envs import EnvConfig
 from vrd_gym.jsonsafe import json_safe
+from vrd_gym.params import GRAVITY_PRESETS, LanderParams
+from vrd_gym.policies import OraclePolicy, Policy, load_agent, make_policy, policy_names, \
+    rollout, shipped_agents
+from vrd_gym.policies.agent import DEFAULT_AGENTS_DIR
 
 #: The landings of the figure: title, parameters.
 SCENARIOS: tuple[tuple[str, LanderParams], ...] = (
@@ -49,43 +49,21 @@ SCENARIOS: tuple[tuple[str, LanderParams], ...] = (
 
 
 def landing(policy: Policy, params: LanderParams) -> dict[str, Any]:
-    """One landing of ``policy`` on ``params`` with its per-step history: ``t`` [s since
-    touchdown, at the end of each step], ``damping`` [N m s/rad in force during the step],
-    ``ratchet`` (0/1), ``decel`` [m/s^2, the chassis' y'' over the step: positive while it
-    slows the fall]; and the last step's ``info``."""
-    from vrd_gym.envs.vector import VRDLanderVectorEnv
-
-    kwargs = {"params": params, **policy.env_kwargs}
-    env = VRDLanderVectorEnv(1, parallel=False, **kwargs)
-    obs, _ = env.reset(seed=0)
-    policy.reset(1)
-    set_episodes = getattr(policy, "set_episodes", None)
-    if set_episodes is not None:  # the oracle plans the landing it is given
-        set_episodes(list(env.params), kwargs)
-    p = env.params[0]
-    dt, c_max = env.config.ctrl_dt, env.config.c_max
-    rows: list[tuple[float, float, float, float]] = []
-    vy = float(env.state[0, 1])
-    k = 0
-    while True:
-        action = np.asarray(policy.act(obs), dtype=np.float64).reshape(1, 2)
-        obs, _, term, trunc, info = env.step(np.ascontiguousarray(action))
-        k += 1
-        vy_new = float(env.state[0, 1])
-        # obs 7 is the commanded damping over c_max, obs 6 the ratchet during the step
-        rows.append((k * dt, float(obs[0, 7]) * c_max + p.effective_hinge_damping,
-                     float(obs[0, 6]), (vy_new - vy) / dt))
-        vy = vy_new
-        if term[0] or trunc[0]:
-            h = np.array(rows)
-            info = {key: v[0].item() if isinstance(v[0], np.generic) else v[0]
-                    for key, v in info.items() if key[0] != "_"}
-            return {"t": h[:, 0], "damping": h[:, 1], "ratchet": h[:, 2], "decel": h[:, 3],
-                    "info": info, "params": p}
+    """One landing of ``policy`` on ``params`` (a :func:`~vrd_gym.policies.rollout`) with its
+    per-step history: ``t`` [s since touchdown, at the end of each step], ``damping``
+    [N m s/rad in force during the step], ``ratchet`` (0/1), ``decel`` [m/s^2, the chassis'
+    y'' over the step: positive while it slows the fall]; and the last step's ``info``."""
+    # the landing's parameters are the domain's base: a policy's own leg (its spring) applies
+    run = rollout(policy, EnvConfig(params=params), record=True, parallel=False)
+    assert run.histories is not None
+    n = int(run.lengths[0])
+    h = {key: v[1: n + 1, 0] for key, v in run.histories.items()}  # the rows after each step
+    return {"t": h["t"], "damping": h["damping"], "ratchet": h["ratchet"], "decel": h["acc"],
+            "info": run.infos[0], "params": run.params[0]}
 
 
 def _leg(policy: Policy) -> str:
-    return str(policy.env_kwargs.get("spring") or "vrd")
+    return str(policy.env_overrides.get("spring") or "vrd")
 
 
 def best_of(policies: Sequence[Policy], params: LanderParams) -> tuple[Policy, dict] | None:
@@ -123,7 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    heuristics = [h for h in (get_heuristic(n) for n in heuristic_names()) if _leg(h) == "vrd"]
+    heuristics = [h for h in (make_policy(n) for n in policy_names("heuristics"))
+                  if _leg(h) == "vrd"]
     agents = _agents(args.agents_dir)
     oracle = OraclePolicy()
     fig, axes = plt.subplots(2, len(SCENARIOS), figsize=(5.2 * len(SCENARIOS), 7.5),

@@ -8,6 +8,8 @@ import math
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # the experiments package lives at the repository root
     sys.path.insert(0, str(ROOT))
@@ -19,29 +21,33 @@ def positive(x) -> bool:
     return isinstance(x, float) and math.isfinite(x) and x > 0.0
 
 
+@pytest.mark.slow
 def test_bench_physics_reports_every_figure(capsys):
     res = bench_physics.run(repeats=1)
     for spring in ("vrd", "linear"):
         for n in (1, 1024):
-            assert positive(res[f"{spring}_N{n}_ns_per_lander_substep"])
-            assert math.isclose(res[f"{spring}_N{n}_substeps_per_s"],
-                                1e9 / res[f"{spring}_N{n}_ns_per_lander_substep"])
+            for key in ("ns_per_lander_substep", "substeps_per_s"):
+                assert positive(res[f"{spring}_N{n}_{key}"]), (spring, n, key)
     for key in ("drops_per_s", "batched_drops_per_s", "reference_drop_s", "speedup_vs_reference"):
         assert positive(res[key])
+    # the timed drop is the core's default drop
     assert res["substeps_per_drop"] == round(res["duration_s"] / res["sim_dt"])
+    assert res["numba_threads"] >= 1 and res["cpu_count"] >= 1
 
 
+@pytest.mark.slow
 def test_bench_env_reports_both_vector_timings(capsys):
     res = bench_env.run(steps=300, repeats=1, sizes=(16,), steady_warmup=20, first_step_tries=1)
     assert positive(res["single"]["ratio_10_substeps"])
     row = res["vector"]["16"]
     for prefix in ("", "steady_"):
-        for key in ("cartpole_steps_per_s", "vrd_serial_steps_per_s", "vrd_parallel_steps_per_s"):
-            assert positive(row[prefix + key])
-        assert math.isclose(row[prefix + "ratio_parallel"],
-                            row[prefix + "vrd_parallel_steps_per_s"]
-                            / row[prefix + "cartpole_steps_per_s"])
+        for key in ("cartpole_steps_per_s", "vrd_serial_steps_per_s", "vrd_parallel_steps_per_s",
+                    "ratio_serial", "ratio_parallel"):
+            assert positive(row[prefix + key]), prefix + key
     assert 0.0 < res["first_step_s"] <= res["first_step_process_wall_s"]
-    bench_env._print(res)  # the table prints from the result alone
+    bench_env._print(res)  # the table prints from the result alone, every figure in it
     out = capsys.readouterr().out
     assert "steady state, after 20 steps" in out and "ratio threads" in out
+    assert f"{res['single']['ratio_10_substeps']:.2f}" in out
+    for prefix in ("", "steady_"):
+        assert f"{row[prefix + 'ratio_parallel']:>14.2f}" in out

@@ -9,21 +9,24 @@ import numpy as np
 import pytest
 
 from vrd_gym import ENV_ID, LanderParams
-from vrd_gym.baselines import get_baseline
-from vrd_gym.envs._step import VELOCITY_SCALE_M_S
-from vrd_gym.evaluation import SUITE, evaluate, run_episodes
-from vrd_gym.heuristics import (
-    HEURISTICS,
+from vrd_gym.benchmark import SUITE, evaluate
+from vrd_gym.envs import EnvConfig, lander_observation_layout
+from vrd_gym.policies import (
     ConstantForce,
     RatchetAtInversion,
     Skyhook,
-    get_heuristic,
+    make_policy,
+    policy_names,
+    rollout,
 )
+
+HEURISTICS = policy_names("heuristics")
+LAYOUT = lander_observation_layout(c_max=0.2)
 
 
 def _episode(policy, **env_kwargs):
     """Run one nominal episode step by step; returns the observations, actions and last info."""
-    env = gym.make(ENV_ID, **{**env_kwargs, **policy.env_kwargs})
+    env = gym.make(ENV_ID, **{**env_kwargs, **policy.env_overrides})
     obs, _ = env.reset(seed=0)
     policy.reset()
     observations, actions = [obs], []
@@ -41,24 +44,25 @@ def test_names_and_factories():
                                "skyhook-ratchet", "ratchet-at-inversion-linear",
                                "skyhook-ratchet-linear"}
     for name in HEURISTICS:
-        h = get_heuristic(name)
+        h = make_policy(name)
         assert h.name == name and h.kind == "heuristic" and h.description
-        assert h.env_kwargs["action_mode"] == "damping+ratchet"
-        assert h.env_kwargs["spring"] == ("linear" if name.endswith("-linear") else "vrd")
+        assert h.env_overrides["action_mode"] == "damping+ratchet"
+        assert h.env_overrides["spring"] == ("linear" if name.endswith("-linear") else "vrd")
+    assert make_policy("skyhook-ratchet").description != make_policy("skyhook").description
     with pytest.raises(ValueError, match="constant-force"):
-        get_heuristic("pid")
+        make_policy("pid")
 
 
 def test_ratchet_engages_at_the_inversion_point_and_stays():
     obs, act, info = _episode(RatchetAtInversion())
-    vy = obs[:-1, 1] * VELOCITY_SCALE_M_S
+    vy = LAYOUT.decode(obs[:-1])["velocity_m_s"]
     engaged = act[:, 1] > 0
     first = int(np.argmax(engaged))
     assert engaged.any() and engaged[first:].all()
     assert (vy[1:first] < 0).all() and vy[first] >= 0  # the chassis' first standstill
     np.testing.assert_array_equal(act[:, 0], -1.0)  # damper open throughout
     # the ratchet keeps the drum's energy: far less rebound than the passive leg
-    passive = run_episodes(get_baseline("passive-vrd"), 1, seed=0).infos[0]
+    passive = rollout(make_policy("passive-vrd")).infos[0]
     assert info["rebound_height"] < 0.2 * passive["rebound_height"]
 
 
@@ -66,7 +70,7 @@ def test_constant_force_stops_the_nominal_drop_in_the_stroke():
     obs, act, info = _episode(ConstantForce())
     assert not info["bottomed_out"] and not info["crashed"] and info["settled"]
     assert info["peak_over_best"] < 2.0  # the passive VRD: 3.2
-    passive = run_episodes(get_baseline("passive-vrd"), 1, seed=0).infos[0]
+    passive = rollout(make_policy("passive-vrd")).infos[0]
     assert info["episode_return"] > passive["episode_return"] + 4.0
     # it commands damping during the stroke, within the range, then holds the ratchet
     assert (act[:, 0] > -1.0).any() and (np.abs(act) <= 1.0).all()
@@ -89,7 +93,7 @@ def test_constant_force_law_in_numbers():
 
 def test_gravity_is_measured_from_the_accelerometer():
     h = ConstantForce()
-    env = gym.make(ENV_ID, domain={"gravity_m_s2": "mars"}, **h.env_kwargs)
+    env = gym.make(ENV_ID, domain={"gravity_m_s2": "mars"}, **h.env_overrides)
     obs, _ = env.reset(seed=0)
     h.reset()
     for _ in range(5):
@@ -119,8 +123,8 @@ def test_skyhook_damps_only_when_the_damper_can_push_against_the_chassis_velocit
 def test_single_and_batched_observations_agree():
     env = gym.make_vec(ENV_ID, num_envs=3, domain="table5")
     obs, _ = env.reset(seed=5)
-    batched, single = get_heuristic("constant-force"), [get_heuristic("constant-force")
-                                                        for _ in range(3)]
+    batched, single = make_policy("constant-force"), [make_policy("constant-force")
+                                                       for _ in range(3)]
     batched.reset(3)
     for s in single:
         s.reset()
@@ -132,7 +136,7 @@ def test_single_and_batched_observations_agree():
 
 
 def test_every_heuristic_runs_on_every_scenario_group():
-    policies = [get_heuristic(n) for n in HEURISTICS]
+    policies = [make_policy(n) for n in HEURISTICS]
     ev = evaluate(policies, episodes=3)
     assert len(ev.results) == len(HEURISTICS) * len(SUITE)
     for r in ev.results:
@@ -141,3 +145,14 @@ def test_every_heuristic_runs_on_every_scenario_group():
     for name in ("ratchet-at-inversion", "constant-force", "skyhook-ratchet",
                  "ratchet-at-inversion-linear"):
         assert ev.result(name, "nominal").metrics["rebound_height_mean"] < 0.07
+
+
+def test_the_controllers_read_the_sensor_channels_only():
+    """With the privileged channels appended (observe_params) a controller reads the same
+    sensors and lands the same way."""
+    plain = rollout(make_policy("constant-force"), EnvConfig(domain="table5"), n_episodes=2,
+                    seed=4)
+    wide = rollout(make_policy("constant-force"), EnvConfig(domain="table5",
+                                                            observe_params=True),
+                   n_episodes=2, seed=4)
+    np.testing.assert_array_equal(plain.returns, wide.returns)

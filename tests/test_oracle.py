@@ -1,5 +1,5 @@
-"""The oracle (vrd_gym.oracle): a known answer, never worse than the heuristics, the cache,
-determinism with the seed, and an exact replay through the environment."""
+"""The oracle (vrd_gym.policies.oracle): a known answer, never worse than the heuristics, the
+cache, determinism with the seed, and an exact replay through the environment."""
 
 from __future__ import annotations
 
@@ -10,45 +10,27 @@ from typing import Any
 import numpy as np
 import pytest
 
-from vrd_gym import oracle as O
-from vrd_gym.evaluation import SUITE, run_episodes
-from vrd_gym.heuristics import get_heuristic, heuristic_names
-from vrd_gym.oracle import (
+from vrd_gym.benchmark import SUITE, oracle_suite
+from vrd_gym.benchmark.stats import return_gap
+from vrd_gym.envs import EnvConfig
+from vrd_gym.params import LanderParams
+from vrd_gym.policies import make_policy, policy_names, rollout
+from vrd_gym.policies.oracle import (
     OraclePolicy,
     OracleSettings,
     Schedule,
     base_schedules,
+    cache_dir,
+    hat_weights,
+    oracle_env,
+    oracle_key,
     oracle_schedule,
-    return_gap,
-    simulate_schedules,
 )
-from vrd_gym.params import LanderParams
+from vrd_gym.policies.oracle import optimiser as O
 
 #: A small budget: the properties below hold for any budget (the bases are candidates).
 FAST = OracleSettings(popsize=6, starts=(("scale", 0.3),), n_start_bases=1, max_generations=6,
                       prune_after=2, patience=3)
-
-
-def replay(policy: OraclePolicy, n: int, seed: int, env_kwargs: dict[str, Any]) -> list[dict]:
-    """The evaluation's episode loop (``run_episodes``) with the oracle's hook: ``n`` episodes
-    seeded ``seed, seed + 1, ...``; their last-step infos."""
-    from vrd_gym.envs.vector import VRDLanderVectorEnv
-
-    kwargs = {**env_kwargs, **policy.env_kwargs}
-    env = VRDLanderVectorEnv(n, **kwargs)
-    obs, _ = env.reset(seed=seed)
-    policy.reset(n)
-    policy.set_episodes(list(env.params), kwargs)
-    done = np.zeros(n, dtype=np.bool_)
-    infos: list[dict] = [{}] * n
-    while not done.all():
-        action = np.asarray(policy.act(obs), dtype=np.float64).reshape(n, 2)
-        action[done] = 0.0
-        obs, _, term, trunc, info = env.step(np.ascontiguousarray(action))
-        for i in np.flatnonzero((term | trunc) & ~done):
-            infos[i] = {k: v[i] for k, v in info.items() if k[0] != "_"}
-        done |= term | trunc
-    return infos
 
 
 # ============================================================== the known answer ==
@@ -78,9 +60,9 @@ def test_known_answer_massless_leg_constant_force() -> None:
     optimal: from the heuristics alone (no plan of the oracle's own), the optimiser reaches the
     hand-computed schedule's return within 1 %, with a deceleration that is nearly constant."""
     p = LanderParams(leg_mass_kg=1e-3)
-    env = {"c_max": 1.0}
+    env = EnvConfig(c_max=1.0)
     # the 1 % stroke margin keeps the hand schedule off the end stop (0 % bottoms out)
-    hand = simulate_schedules(p, constant_force_by_hand(p, 1.0, 0.01)[None], env)
+    hand = rollout(constant_force_by_hand(p, 1.0, 0.01), env, params=p)
     r_hand = float(hand.returns[0])
     assert not hand.infos[0]["bottomed_out"]
     assert -1.10 < r_hand < -1.0  # peak/best ~1.04, the ground's rebound ~0.04
@@ -95,35 +77,33 @@ def test_known_answer_massless_leg_constant_force() -> None:
 
 
 # =========================================================== never worse than them ==
-def _benchmark_cases() -> list[tuple[str, int, dict[str, Any]]]:
-    """Benchmark episodes: (case, seed, env_kwargs) from the suite."""
+def _benchmark_cases() -> list[tuple[str, int, EnvConfig]]:
+    """Benchmark episodes: (case, seed, config) from the suite."""
     cases = []
     for group, names, n in (("nominal", None, 1), ("table5", None, 3),
                             ("gravity", ("moon",), 1), ("drop-height", ("H=1m",), 1)):
         for sc in SUITE[group].scenarios:
             if names is None or sc.name in names:
-                cases += [(sc.name, sc.seed + i, dict(sc.env_kwargs)) for i in range(n)]
+                cases += [(sc.name, sc.seed + i, sc.config) for i in range(n)]
     return cases
 
 
-@pytest.mark.parametrize("case,seed,env_kwargs", _benchmark_cases(),
+@pytest.mark.parametrize("case,seed,config", _benchmark_cases(),
                          ids=[f"{c}-{s}" for c, s, _ in _benchmark_cases()])
-def test_never_worse_than_the_best_heuristic(case: str, seed: int,
-                                             env_kwargs: dict[str, Any]) -> None:
+def test_never_worse_than_the_best_heuristic(case: str, seed: int, config: EnvConfig) -> None:
     """On benchmark episodes the oracle's return, replayed through the environment, is at
     least the best heuristic's (of the same leg) in the benchmark's own runner, and the replay
     reproduces the optimised return exactly."""
     policy = OraclePolicy(FAST, cache=False, progress=False)
-    info = replay(policy, 1, seed, env_kwargs)[0]
+    info = rollout(policy, config, seed=seed).infos[0]
     result = policy.results[0]
     assert info["episode_return"] == result.episode_return
     best = -math.inf
-    for name in heuristic_names():
-        h = get_heuristic(name)
-        if h.env_kwargs.get("spring", "vrd") != "vrd":
+    for name in policy_names("heuristics"):
+        h = make_policy(name)
+        if h.env_overrides.get("spring", "vrd") != "vrd":
             continue  # a controller of another leg
-        batch = run_episodes(h, 1, seed=seed, env_kwargs=env_kwargs)
-        best = max(best, batch.infos[0]["episode_return"])
+        best = max(best, rollout(h, config, seed=seed).infos[0]["episode_return"])
     assert info["episode_return"] >= best
 
 
@@ -145,17 +125,17 @@ def test_cache_hit_does_not_optimise(tmp_path, monkeypatch) -> None:
     assert again.history == first.history
     # the policy reads the same file; through the environment variable as well
     monkeypatch.setenv("VRD_GYM_CACHE", str(tmp_path / "root"))
-    assert O.cache_dir() == tmp_path / "root" / "oracle"
+    assert cache_dir() == tmp_path / "root" / "oracle"
     policy = OraclePolicy(FAST, cache=tmp_path, progress=False)
     policy.reset(1)
-    policy.set_episodes([p], {})
+    policy.plan([p], EnvConfig())
     assert policy.results[0].from_cache
     # another scenario, setting or environment is another key
-    assert O.oracle_key(p, None, FAST) == first.key
-    assert O.oracle_key(p.replace(lander_mass_kg=1.0), None, FAST) != first.key
-    assert O.oracle_key(p, None, OracleSettings(seed=1)) != first.key
-    assert O.oracle_key(p, {"w_crash": 5.0}, FAST) != first.key
-    assert O.oracle_key(p, {"sensor_noise": 0.1, "domain": "table5"}, FAST) == first.key
+    assert oracle_key(p, None, FAST) == first.key
+    assert oracle_key(p.replace(lander_mass_kg=1.0), None, FAST) != first.key
+    assert oracle_key(p, None, OracleSettings(seed=1)) != first.key
+    assert oracle_key(p, EnvConfig(w_crash=5.0), FAST) != first.key
+    assert oracle_key(p, EnvConfig(sensor_noise=0.1, domain="table5"), FAST) == first.key
 
 
 def test_deterministic_with_the_seed() -> None:
@@ -173,27 +153,34 @@ def test_deterministic_with_the_seed() -> None:
 # ================================================================== the pieces ==
 def test_schedule_at_zero_is_its_base() -> None:
     p = LanderParams(drop_height_m=0.75)
-    env = O._env_config(None)
-    base = base_schedules(p, env, (0.9,))[0]
+    env = oracle_env(None)
+    base = base_schedules(p, None, (0.9,))[0]
     for mode in ("scale", "shift"):
         s = Schedule(base, p, env, OracleSettings(), mode)
         a = s.actions(np.zeros((1, s.dim)))[0, : len(base.actions)]
         np.testing.assert_allclose(a, base.actions, atol=1e-12)
-    w = O._hat_weights(np.linspace(-1.0, 3.0, 101), np.array([0.0, 0.5, 2.0]))
-    np.testing.assert_allclose(w.sum(axis=1), 1.0)
+    # the offsets interpolate linearly between the knots and hold past the ends
+    knots = np.array([0.0, 0.5, 2.0])
+    t = np.linspace(-1.0, 3.0, 101)
+    w = hat_weights(t, knots)
+    values = np.array([1.0, -2.0, 5.0])
+    np.testing.assert_allclose(w @ values, np.interp(t, knots, values), atol=1e-12)
 
 
 def test_policy_needs_the_episodes() -> None:
     policy = OraclePolicy(FAST, cache=False, progress=False)
     assert policy.name == "oracle" and policy.kind == "oracle"
-    assert policy.env_kwargs["action_mode"] == "damping+ratchet"
+    assert policy.env_overrides["action_mode"] == "damping+ratchet"
+    assert policy.needs_episode_parameters
     policy.reset(2)
-    with pytest.raises(RuntimeError, match="set_episodes"):
+    with pytest.raises(RuntimeError, match="plan"):
         policy.act(np.zeros((2, 9), np.float32))
     with pytest.raises(ValueError, match="action_mode"):
-        O._env_config({"action_mode": "damping"})
+        oracle_env(EnvConfig(action_mode="damping"))
     with pytest.raises(ValueError, match="max_episodes"):
         OraclePolicy(max_episodes=0)
+    linear = make_policy("oracle-linear")
+    assert linear.name == "oracle-linear" and linear.env_overrides["spring"] == "linear"
 
 
 def test_return_gap() -> None:
@@ -202,6 +189,15 @@ def test_return_gap() -> None:
 
 
 def test_suite_with_progress_bar(tmp_path) -> None:
-    rows = O.oracle_suite([SUITE["nominal"]], episodes=3, settings=FAST, cache=tmp_path)
+    rows = oracle_suite([SUITE["nominal"]], episodes=3, settings=FAST, cache=tmp_path)
     assert [(g, c, i) for g, c, i, _ in rows] == [("nominal", "nominal", 0)]
     assert rows[0][3].episode_return >= rows[0][3].best_heuristic[1]
+
+
+def test_the_linear_legs_oracle_starts_from_that_legs_heuristics(tmp_path) -> None:
+    p = LanderParams(spring_model="linear")
+    r = oracle_schedule(p, None, FAST, cache=False)
+    heuristics = set(policy_names("heuristics"))
+    assert {n for n in r.base_returns if n in heuristics} == {
+        "ratchet-at-inversion-linear", "skyhook-ratchet-linear"}
+    assert r.episode_return >= r.best_heuristic[1]

@@ -84,10 +84,27 @@ def test_bitwise_identical_to_dummy_vec_env_of_single_envs():
                 assert a["peak_over_best"] == b["peak_over_best"]
 
 
-def test_ppo_and_sac_train_on_it():
+@pytest.mark.training
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_ppo_and_sac_train_on_it(algo):
+    """A short run of each algorithm on the adapter: it takes the steps asked for, updates the
+    network from the landings' rewards, and acts within the action space afterwards."""
+    import torch
     from stable_baselines3 import PPO, SAC
 
-    venv = make_vec_env(4, seed=0)
-    PPO("MlpPolicy", venv, n_steps=64, batch_size=128, n_epochs=1, seed=0).learn(512)
-    venv = make_vec_env(2, seed=0)
-    SAC("MlpPolicy", venv, learning_starts=64, batch_size=64, seed=0).learn(200)
+    if algo == "ppo":
+        venv = make_vec_env(4, seed=0)
+        model = PPO("MlpPolicy", venv, n_steps=64, batch_size=128, n_epochs=1, seed=0)
+        steps = 512
+    else:
+        venv = make_vec_env(2, seed=0)
+        model = SAC("MlpPolicy", venv, learning_starts=64, batch_size=64, seed=0)
+        steps = 200
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    model.learn(steps)
+    assert model.num_timesteps >= steps
+    changed = [not torch.equal(a, b) for a, b in zip(before, model.policy.parameters())]
+    assert any(changed), "no network parameter moved"
+    obs = venv.reset()
+    actions, _ = model.predict(obs, deterministic=True)
+    assert actions.shape == (venv.num_envs, 2) and np.all(np.abs(actions) <= 1.0)

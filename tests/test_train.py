@@ -79,8 +79,9 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
     sys.path.insert(0, str(ROOT))
     from agents.train import train
 
+    from vrd_gym.benchmark import SUITE, evaluate
     from vrd_gym.cli import main
-    from vrd_gym.evaluation import SUITE, evaluate, load_agent
+    from vrd_gym.policies import load_agent
 
     out = train(algo, config=_small_config(tmp_path, algo), timesteps=2048, seed=1,
                 out=tmp_path / "final", log_dir=tmp_path / "runs", eval_freq=1024,
@@ -109,7 +110,7 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
 
 
 def test_the_agent_holds_its_action_between_decisions(tmp_path):
-    from vrd_gym.evaluation import AgentPolicy
+    from vrd_gym.policies import AgentPolicy
 
     class Counter:
         calls = 0

@@ -167,14 +167,23 @@ def test_no_non_finite_value_in_100k_steps_at_the_table5_extremes():
 
 @pytest.mark.parametrize("spring", SPRING_MODELS)
 def test_every_spring_model_in_a_batch(spring):
+    """Every spring model steps in a batch: each finished episode's rewards add up to its
+    return, which is minus its weighted metrics."""
     envs = VRDLanderVectorEnv(16, spring=spring, domain="table5", max_episode_steps=300)
     envs.action_space.seed(1)
     envs.reset(seed=1)
-    total = np.zeros(16)
+    running = np.zeros(16)
+    checked = 0
     for _ in range(600):
         obs, rew, term, trunc, info = envs.step(envs.action_space.sample())
-        total += rew
-    assert np.all(np.isfinite(total)) and all(p.spring_model == spring for p in envs.params)
+        running += rew
+        for i in np.flatnonzero(term | trunc):
+            expected = -(info["peak_over_best"][i] + info["rebound_over_stroke"][i]
+                         + float(info["bottomed_out"][i]) + 10.0 * float(info["crashed"][i]))
+            assert math.isclose(running[i], expected, abs_tol=1e-9)
+            running[i] = 0.0
+            checked += 1
+    assert checked >= 16 and all(p.spring_model == spring for p in envs.params)
 
 
 def test_returns_equal_metrics_in_the_vector_env():

@@ -3,7 +3,10 @@
 The physics core (``vrd_gym.params``, ``vrd_gym.physics``) reproduces the one-third lander model
 of Seriani, "A New Mechanism for Soft Landing in Robotic Space Exploration"; the simulation layer
 (``vrd_gym.simulation``) steps batches of landers; the environments (``vrd_gym.envs``) are
-registered with Gymnasium as ``vrd_gym/VRDLander-v0`` when this package is imported.
+registered with Gymnasium as ``vrd_gym/VRDLander-v0`` when this package is imported; the
+policies (``vrd_gym.policies``: passive designs, heuristics, trained agents, the oracle, and
+``rollout``) act in them, and the benchmark (``vrd_gym.benchmark``) compares them.
+``docs/architecture.md`` maps the rooms.
 """
 
 from typing import Any

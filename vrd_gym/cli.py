@@ -1,7 +1,8 @@
 """The ``vrd-gym`` command line.
 
 ``vrd-gym simulate`` runs one drop and summarises it; ``vrd-gym evaluate`` runs policies on the
-evaluation benchmark (:mod:`vrd_gym.evaluation`).
+evaluation benchmark (:mod:`vrd_gym.benchmark`); ``vrd-gym oracle`` computes the oracle of every
+landing of the benchmark's suite (cached) and prints its statistics.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import math
 import sys
 from collections.abc import Sequence
 
+from .benchmark import cli as benchmark_cli
 from .jsonsafe import json_safe
 from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams, resolve_gravity
 from .simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, SimulationError, simulate_drop
@@ -202,22 +204,35 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _add_evaluate(sub) -> None:
-    from .evaluation import add_arguments  # noqa: PLC0415
-
     p = sub.add_parser(
         "evaluate",
         help="run policies on the evaluation benchmark and print its tables",
         description="Run passive baselines, heuristic controllers and trained agents on the "
                     "fixed, seeded scenario suite; print one table per scenario group.",
     )
-    add_arguments(p)
+    benchmark_cli.add_arguments(p)
+
+
+def _add_oracle(sub) -> None:
+    p = sub.add_parser(
+        "oracle",
+        help="the oracle of every landing of the benchmark's suite, with its statistics",
+        description="Optimise (or load from the cache) the oracle's schedule of every landing "
+                    "of the scenario suite and print how it compares with the best heuristic.",
+    )
+    benchmark_cli.add_oracle_arguments(p)
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .evaluation import run_from_args  # noqa: PLC0415
-
     try:
-        return run_from_args(args)
+        return benchmark_cli.run_from_args(args)
+    except ValueError as exc:
+        raise _OptionError(str(exc)) from None
+
+
+def _oracle(args: argparse.Namespace) -> int:
+    try:
+        return benchmark_cli.run_oracle_from_args(args)
     except ValueError as exc:
         raise _OptionError(str(exc)) from None
 
@@ -227,19 +242,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_simulate(sub)
     _add_evaluate(sub)
+    _add_oracle(sub)
     args = parser.parse_args(argv)
+    commands = {"simulate": _simulate, "evaluate": _evaluate, "oracle": _oracle}
     try:
-        if args.command == "simulate":
-            return _simulate(args)
-        if args.command == "evaluate":
-            return _evaluate(args)
+        return commands[args.command](args)
     except _OptionError as exc:
         print(f"vrd-gym {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except SimulationError as exc:
         print(f"vrd-gym {args.command}: error: {exc}", file=sys.stderr)
         return 1
-    return 0
 
 
 if __name__ == "__main__":

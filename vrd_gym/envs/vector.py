@@ -84,6 +84,8 @@ class VRDLanderVectorEnv(VectorEnv):
         "render_fps": 50,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
+    #: The class of its configuration (``config=``).
+    config_class = EnvConfig
 
     def __init__(
         self,

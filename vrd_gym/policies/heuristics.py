@@ -1,8 +1,9 @@
 """Semi-active controllers written from the physics: the bar the learned agents must clear.
 
-Each controller is a :class:`~vrd_gym.baselines.Policy` that reads only the environment's
+Each controller is a :class:`~vrd_gym.policies.Policy` that reads only the environment's
 observation (what a real lander measures: chassis height and velocity, the payload
-accelerometer, the leg deflection and its rate, see ``VRDLanderEnv``) and commands the hinge
+accelerometer, the leg deflection and its rate, see ``VRDLanderEnv``; decoded by name through
+the environment's :class:`~vrd_gym.envs.ObservationLayout`) and commands the hinge
 damper and the ratchet of ``vrd_gym/VRDLander-v0`` (the VRD spring, ``action_mode=
 "damping+ratchet"``). What a controller knows of its lander is a design, a
 :class:`~vrd_gym.params.LanderParams` (Table 2 by default): the leg geometry, the drum's
@@ -28,36 +29,30 @@ control step and the velocity's change over the step gives the same ``y''`` kine
 ``g = a_meas - (y'_k - y'_{k-1}) / dt`` from the second step on (exact up to the float32
 rounding of the observation).
 
-``get_heuristic(name)`` builds one by name; :data:`HEURISTICS` lists them.
+The names (``ratchet-at-inversion``, ``constant-force``, ``skyhook``, ``skyhook-ratchet`` and
+the ``-linear`` ones of the linear-spring leg) are registered in
+:mod:`vrd_gym.policies.registry` (the group ``heuristics``); ``make_policy(name)`` builds one.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from .baselines import Policy
-from .envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT
-from .envs._step import (
-    ACCEL_SCALE_M_S2,
-    HEIGHT_SCALE_M,
-    RATE_SCALE_RAD_S,
-    VELOCITY_SCALE_M_S,
-)
-from .params import SPRING_MODELS, LanderParams
+from ..envs import ObservationLayout, lander_observation_layout
+from ..envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT
+from ..params import SPRING_MODELS, LanderParams
+from .base import Policy
 
 __all__ = [
-    "HEURISTICS",
     "ConstantForce",
     "HeuristicPolicy",
     "RatchetAtInversion",
     "Skyhook",
-    "get_heuristic",
-    "heuristic_names",
 ]
 
 #: Below this speed [m/s] the damping laws stop dividing by the velocity.
@@ -73,14 +68,16 @@ class HeuristicPolicy(Policy):
         c_min, c_max: the environment's commanded damping range [N m s/rad].
         ctrl_dt: the environment's control interval [s].
         spring: the spring model of the leg it controls (``vrd`` by default; one of
-            :data:`vrd_gym.SPRING_MODELS`); it becomes part of the policy's ``env_kwargs``.
+            :data:`vrd_gym.SPRING_MODELS`); it becomes part of the policy's ``env_overrides``.
+        name, description: instead of the class's (a registered variant's).
     """
 
     kind = "heuristic"
 
     def __init__(self, params: LanderParams | None = None, *, c_min: float = DEFAULT_C_MIN,
                  c_max: float = DEFAULT_C_MAX, ctrl_dt: float = DEFAULT_CTRL_DT,
-                 spring: str = "vrd"):
+                 spring: str = "vrd", name: str | None = None,
+                 description: str | None = None):
         if spring not in SPRING_MODELS:
             raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
         self.spring = spring
@@ -98,10 +95,24 @@ class HeuristicPolicy(Policy):
         self.stroke_angle = p.stroke_angle_rad
         self.stroke = p.available_stroke_m
         self.c_passive = p.effective_hinge_damping
+        if name is not None:
+            self.name = name
+        if description is not None:
+            self.description = description
+        self._layout: ObservationLayout | None = None
         self.reset(1)
 
     @property
-    def env_kwargs(self) -> Mapping[str, Any]:
+    def observation_layout(self) -> ObservationLayout:
+        """The sensor channels the controller reads (the environment's layout for its
+        ``c_max``; privileged channels, if the environment appends them, are not read)."""
+        layout = self._layout
+        if layout is None or layout.channel("damping_command_Nms_per_rad").scale != self.c_max:
+            layout = self._layout = lander_observation_layout(self.c_max)
+        return layout
+
+    @property
+    def env_overrides(self) -> Mapping[str, Any]:
         return MappingProxyType({"spring": self.spring, "action_mode": "damping+ratchet",
                                  "c_min": self.c_min, "c_max": self.c_max,
                                  "ctrl_dt": self.ctrl_dt})
@@ -133,11 +144,13 @@ class HeuristicPolicy(Policy):
         return a[0] if single else a
 
     def _measure(self, o: np.ndarray) -> dict[str, np.ndarray]:
-        y = o[:, 0] * HEIGHT_SCALE_M
-        vy = o[:, 1] * VELOCITY_SCALE_M_S
-        accel = o[:, 2] * ACCEL_SCALE_M_S2
-        phi = o[:, 3] * self.stroke_angle
-        rate = o[:, 4] * RATE_SCALE_RAD_S
+        layout = self.observation_layout
+        v = layout.decode(o[:, : layout.dim])
+        y = v["height_m"]
+        vy = v["velocity_m_s"]
+        accel = v["specific_force_m_s2"]
+        phi = v["deflection_fraction"] * self.stroke_angle  # the design's full stroke angle
+        rate = v["deflection_rate_rad_s"]
         if self.step_count == 0:
             self.y_touchdown = y.copy()
             self.v_touchdown = np.maximum(-vy, 0.0)
@@ -275,12 +288,13 @@ class Skyhook(HeuristicPolicy):
                  ratchet: bool = False, **kwargs: Any):
         if not c_sky >= 0.0 or not math.isfinite(c_sky):
             raise ValueError(f"c_sky = {c_sky!r} must be a finite number >= 0")
+        if ratchet:
+            kwargs.setdefault("name", "skyhook-ratchet")
+            kwargs.setdefault("description",
+                              "clipped continuous skyhook, ratchet engaged at inversion")
         super().__init__(params, **kwargs)
         self.c_sky = float(c_sky)
         self.use_ratchet = bool(ratchet)
-        if self.use_ratchet:
-            self.name = "skyhook-ratchet"
-            self.description = "clipped continuous skyhook, ratchet engaged at inversion"
 
     def damping(self, m: dict[str, np.ndarray]) -> np.ndarray:
         vy, rate = m["vy"], m["rate"]
@@ -293,39 +307,3 @@ class Skyhook(HeuristicPolicy):
         if self.use_ratchet:
             return self.ratchet_at_inversion(m)
         return np.zeros(self.n, dtype=np.bool_)
-
-
-def _named(policy: HeuristicPolicy, name: str, description: str) -> HeuristicPolicy:
-    policy.name = name
-    policy.description = description
-    return policy
-
-
-#: Every heuristic by name: a factory of a fresh controller (Table 2 design, default range).
-#: The ``-linear`` ones control a leg with Table 4's linear spring instead of the VRD (the same
-#: damper and ratchet): the bar for an agent trained on that leg.
-HEURISTICS: Mapping[str, Callable[[], HeuristicPolicy]] = MappingProxyType({
-    "ratchet-at-inversion": RatchetAtInversion,
-    "constant-force": ConstantForce,
-    "skyhook": Skyhook,
-    "skyhook-ratchet": lambda: Skyhook(c_sky=2.0, ratchet=True),
-    "ratchet-at-inversion-linear": lambda: _named(
-        RatchetAtInversion(spring="linear"), "ratchet-at-inversion-linear",
-        "linear spring (Eq 25), passive damping, ratchet engaged at the inversion point"),
-    "skyhook-ratchet-linear": lambda: _named(
-        Skyhook(c_sky=2.0, ratchet=True, spring="linear"), "skyhook-ratchet-linear",
-        "linear spring (Eq 25), clipped skyhook, ratchet engaged at inversion"),
-})
-
-
-def heuristic_names() -> list[str]:
-    """The names of :data:`HEURISTICS`."""
-    return list(HEURISTICS)
-
-
-def get_heuristic(name: str) -> HeuristicPolicy:
-    """A new controller called ``name``; ValueError lists the valid names."""
-    try:
-        return HEURISTICS[name]()
-    except KeyError:
-        raise ValueError(f"unknown heuristic {name!r}; valid: {', '.join(HEURISTICS)}") from None

@@ -1,0 +1,102 @@
+"""The benchmark's statistics: paired bootstrap intervals, the verdicts, the normalised score;
+and the registry of policy names."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from vrd_gym.benchmark.stats import normalised_score, paired_difference, verdict
+from vrd_gym.policies import (
+    POLICY_GROUPS,
+    REGISTRY,
+    Policy,
+    make_policy,
+    policy_names,
+    register,
+    resolve_policies,
+)
+
+
+def test_the_paired_interval_covers_a_known_difference_and_pairs_the_episodes():
+    rng = np.random.default_rng(1)
+    landing = rng.normal(-8.0, 5.0, 400)  # the landings' difficulty, shared by both policies
+    a = landing + 0.3 + rng.normal(0.0, 0.2, 400)
+    b = landing
+    diff, lo, hi = paired_difference(a, b)
+    assert diff == pytest.approx(np.mean(a - b), rel=1e-12)
+    assert lo < 0.3 < hi and hi - lo < 0.1  # the pairing removes the landings' spread
+    # unpaired, the same numbers could not tell the two apart: the landings' spread dominates
+    welch = sps.ttest_ind(a, b, equal_var=False)
+    assert welch.pvalue > 0.05
+    assert verdict(lo, hi) == "beats"
+    # seeded: the same interval every time
+    assert paired_difference(a, b) == (diff, lo, hi)
+    # the interval of b - a is the mirror image
+    d2, lo2, hi2 = paired_difference(b, a)
+    assert d2 == -diff and lo2 == pytest.approx(-hi, abs=0.01) and hi2 == pytest.approx(-lo,
+                                                                                      abs=0.01)
+
+
+def test_the_verdicts_follow_the_interval():
+    rng = np.random.default_rng(2)
+    x = rng.normal(0.0, 1.0, 60)
+    assert verdict(*paired_difference(x + 0.02, x + rng.normal(0.0, 1.0, 60))[1:]) == \
+        "level with"
+    assert verdict(*paired_difference(x - 2.0, x)[1:]) == "loses to"
+    assert verdict(0.1, 0.2) == "beats" and verdict(-0.2, -0.1) == "loses to"
+    assert verdict(-0.1, 0.1) == "level with" and verdict(math.nan, math.nan) == "level with"
+    # no spread: the interval is the point; one episode: no interval
+    assert paired_difference([1.0, 2.0], [0.5, 1.5]) == (0.5, 0.5, 0.5)
+    d, lo, hi = paired_difference([1.0], [0.0])
+    assert d == 1.0 and math.isnan(lo) and math.isnan(hi)
+    with pytest.raises(ValueError, match="equal-length"):
+        paired_difference([1.0, 2.0], [1.0])
+
+
+def test_the_normalised_score_is_zero_for_the_passive_design_and_one_for_the_oracle():
+    rng = np.random.default_rng(3)
+    passive = rng.normal(-9.0, 3.0, 50)
+    oracle = passive + 4.0 + rng.normal(0.0, 0.5, 50)
+    policy = passive + 3.0 + rng.normal(0.0, 0.5, 50)
+    assert normalised_score(passive, passive, oracle)[0] == 0.0
+    assert normalised_score(oracle, passive, oracle)[0] == 1.0
+    score, lo, hi = normalised_score(policy, passive, oracle)
+    assert score == pytest.approx((policy.mean() - passive.mean())
+                                  / (oracle.mean() - passive.mean()), rel=1e-12)
+    assert 0.6 < lo < score < hi < 0.9  # about 3 / 4
+    # an oracle no better than the passive design leaves the score undefined
+    assert math.isnan(normalised_score(policy, passive, passive)[0])
+    with pytest.raises(ValueError, match="paired"):
+        normalised_score(policy, passive, oracle[:10])
+
+
+def test_the_registry_names_groups_and_entry_points():
+    assert policy_names("baselines")[0] == "passive-vrd" and len(policy_names("baselines")) == 9
+    assert "oracle" in policy_names("oracles") and "oracle" not in policy_names("heuristics")
+    assert all(":" in spec.entry_point for spec in REGISTRY.values())
+    assert set(POLICY_GROUPS) >= {"all", "baselines", "heuristics", "agents", "oracles"}
+    spec = register("test-stiff-skyhook", "vrd_gym.policies.heuristics:Skyhook",
+                    group="heuristics", c_sky=9.0)
+    try:
+        made = make_policy("test-stiff-skyhook")
+        assert isinstance(made, Policy) and made.name == "test-stiff-skyhook"
+        assert made.c_sky == 9.0 and spec.kwargs["c_sky"] == 9.0
+        assert "test-stiff-skyhook" in [p.name for p in resolve_policies("heuristics", None)]
+    finally:
+        del REGISTRY["test-stiff-skyhook"]
+    with pytest.raises(ValueError, match="group"):
+        register("x", "a:b", group="misc")
+    with pytest.raises(ValueError, match="module:attr"):
+        register("x", "no_colon", group="heuristics")
+    with pytest.raises(ValueError, match="group name"):
+        register("all", "a:b", group="heuristics")
+    register("test-broken", "vrd_gym.policies.heuristics:Nope", group="heuristics")
+    try:
+        with pytest.raises(ValueError, match="cannot import policy"):
+            make_policy("test-broken")
+    finally:
+        del REGISTRY["test-broken"]

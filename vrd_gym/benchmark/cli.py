@@ -1,0 +1,157 @@
+"""The benchmark's command lines: ``vrd-gym evaluate`` and ``vrd-gym oracle``.
+
+::
+
+    vrd-gym evaluate                                  # every policy, every scenario group
+    vrd-gym evaluate --policies passive-vrd,constant-force,ppo --suite table5 --episodes 500
+    vrd-gym evaluate --json                           # one JSON object on stdout
+    vrd-gym evaluate --out results                    # also CSV, a Markdown report, figures
+    vrd-gym oracle --episodes 20                      # the suite's oracle, with statistics
+
+The options are added to a parser by :func:`add_arguments` (``python -m agents.evaluate`` uses
+them too) and run by :func:`run_from_args`, which raises ValueError naming the option of a bad
+value before anything runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..jsonsafe import json_safe
+from ..policies import OraclePolicy, resolve_policies
+from ..policies.agent import DEFAULT_AGENTS_DIR
+from ..policies.oracle import DEFAULT_ORACLE_EPISODES, OracleSettings
+from .report import print_tables, to_json, write_report
+from .runner import evaluate, oracle_suite
+from .suite import DEFAULT_EPISODES, SUITES
+
+__all__ = ["add_arguments", "add_oracle_arguments", "run_from_args", "run_oracle_from_args"]
+
+
+def _env_argument(parser: Any) -> None:
+    parser.add_argument("--env", default="vrd", choices=list(SUITES),
+                        help="the environment whose suite runs (default vrd: the VRD lander)")
+
+
+def add_arguments(parser: Any) -> None:
+    """The options of ``vrd-gym evaluate`` and ``python -m agents.evaluate``."""
+    _env_argument(parser)
+    parser.add_argument("--policies", default="all", metavar="LIST",
+                        help="comma-separated policy names, model files, module:attr, or the "
+                             "groups all, baselines, heuristics, agents, oracles (default all)")
+    groups = ", ".join(SUITES["vrd"].groups)
+    parser.add_argument("--suite", default="all", metavar="GROUP",
+                        help=f"scenario group(s): all or {groups} (default all)")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="N",
+                        help=f"episodes of a randomised group (default {DEFAULT_EPISODES})")
+    parser.add_argument("--agents-dir", default=str(DEFAULT_AGENTS_DIR), metavar="DIR",
+                        help="where the shipped agents are (default agents/pretrained)")
+    parser.add_argument("--oracle-episodes", type=int, default=DEFAULT_ORACLE_EPISODES,
+                        metavar="N",
+                        help="episodes of a randomised group the oracles run, the first ones "
+                             f"(default {DEFAULT_ORACLE_EPISODES}; each is an optimisation, "
+                             "cached)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--out", metavar="DIR", help="write CSV, REPORT.md and figures here")
+
+
+def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
+    """Run the benchmark from parsed :func:`add_arguments` options; raises ValueError on a bad
+    option value (with the option's name)."""
+    if args.episodes < 1:
+        raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
+    if args.oracle_episodes < 1:
+        raise ValueError(f"--oracle-episodes: must be at least 1; got {args.oracle_episodes}")
+    suite = SUITES[args.env]
+    try:
+        groups = suite.resolve(args.suite)
+    except ValueError as exc:
+        raise ValueError(f"--suite: {exc}") from None
+    try:
+        policies = resolve_policies(args.policies, args.agents_dir, suite.env_id)
+    except ValueError as exc:
+        raise ValueError(f"--policies: {exc}") from None
+    for p in policies:
+        if p.kind == "oracle":
+            p.max_episodes = args.oracle_episodes
+    log = (lambda msg: print(msg, file=sys.stderr)) if args.json else None
+    ev = evaluate(policies, groups, suite=suite, episodes=args.episodes,
+                  record_nominal=args.out is not None, progress=log)
+    if args.json:
+        print(json.dumps(to_json(ev), allow_nan=False))
+    else:
+        print_tables(ev)
+    if args.out:
+        report = write_report(ev, args.out, command)
+        print(f"wrote {report} (with CSV, JSON and figures)", file=sys.stderr if args.json
+              else sys.stdout)
+    return 0
+
+
+def add_oracle_arguments(parser: Any) -> None:
+    """The options of ``vrd-gym oracle``."""
+    _env_argument(parser)
+    parser.add_argument("--episodes", type=int, default=DEFAULT_ORACLE_EPISODES, metavar="N",
+                        help="landings of a randomised scenario (default "
+                             f"{DEFAULT_ORACLE_EPISODES})")
+    parser.add_argument("--suite", default="all", metavar="GROUP",
+                        help="scenario group(s), comma-separated, or all")
+    parser.add_argument("--spring", default="vrd", metavar="SPRING",
+                        help="the leg's spring model (default vrd; linear for oracle-linear)")
+    parser.add_argument("--no-cache", action="store_true", help="optimise again, store nothing")
+    parser.add_argument("--json", metavar="FILE", help="write every landing's statistics here")
+
+
+def run_oracle_from_args(args: Any) -> int:
+    """The oracle of every landing of the suite, with its statistics (``vrd-gym oracle``)."""
+    if args.episodes < 1:
+        raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
+    suite = SUITES[args.env]
+    try:
+        groups = suite.resolve(args.suite)
+    except ValueError as exc:
+        raise ValueError(f"--suite: {exc}") from None
+    try:
+        oracle = OraclePolicy(spring=args.spring)
+    except ValueError as exc:
+        raise ValueError(f"--spring: {exc}") from None
+    t0 = time.perf_counter()
+    rows = oracle_suite(groups, suite=suite, episodes=args.episodes, settings=OracleSettings(),
+                        cache=not args.no_cache, oracle=oracle)
+    wall = time.perf_counter() - t0
+    out = []
+    for group, case, i, r in rows:
+        h_name, h_ret = r.best_heuristic
+        out.append({"group": group, "case": case, "episode": i, "key": r.key,
+                    "return": r.episode_return,
+                    "best_heuristic": h_name, "heuristic_return": h_ret, "base": r.base,
+                    "evaluations": r.evaluations, "generations": r.generations,
+                    "converged_generation": r.converged_generation(),
+                    "optimise_time_s": r.wall_time_s, "from_cache": r.from_cache})
+    fresh = list({o["key"]: o for o in out if not o["from_cache"]}.values())  # identical once
+    print(f"{'group':<12} {'case':<10} {'ep':>3} {oracle.name:>9} {'heuristic':>10} "
+          f"{'best heuristic':<28} {'evals':>6} {'gens':>5} {'conv':>5} {'time':>6}")
+    for o in out:
+        print(f"{o['group']:<12} {o['case']:<10} {o['episode']:>3} {o['return']:>9.4f} "
+              f"{o['heuristic_return']:>10.4f} {o['best_heuristic']:<28} {o['evaluations']:>6} "
+              f"{o['generations']:>5} {o['converged_generation']:>5} "
+              f"{o['optimise_time_s']:>5.1f}s")
+    gain = [o["return"] - o["heuristic_return"] for o in out]
+    print(f"\n{len(out)} landings ({len(fresh)} optimised now, the others identical or from "
+          "the cache) in "
+          f"{wall:.1f} s; {oracle.name} - best heuristic: mean {np.mean(gain):+.4f}, "
+          f"min {np.min(gain):+.4f}, max {np.max(gain):+.4f}")
+    if fresh:
+        print(f"optimised now: {np.mean([o['evaluations'] for o in fresh]):.0f} episodes "
+              f"simulated per landing on average, "
+              f"{np.mean([o['generations'] for o in fresh]):.1f} generations, within 1e-3 of "
+              f"the final return after {np.mean([o['converged_generation'] for o in fresh]):.1f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(json_safe(out), indent=1) + "\n")
+    return 0

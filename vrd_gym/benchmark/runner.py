@@ -1,0 +1,312 @@
+"""The benchmark's runner: every policy on every scenario of a suite, one :func:`rollout` per
+case, and the results as data (:class:`Evaluation`).
+
+A randomised case runs ``episodes`` landings (seeds ``seed, seed + 1, ...``); a deterministic
+case runs once; a policy with ``max_episodes`` (the oracle) runs at most that many (the first
+ones: the same seeds). Every result keeps its episodes' records, so that every comparison and
+every normalised score is over the same landings.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium.envs.registration import load_env_creator, spec as gym_spec
+
+from ..params import LanderParams
+from ..policies import Policy, rollout
+from ..policies.oracle import (
+    DEFAULT_ORACLE_EPISODES,
+    OraclePolicy,
+    OracleResult,
+    OracleSettings,
+    oracle_schedules,
+)
+from .stats import EPISODE_FIELDS, episode_records, normalised_score, return_gap, summarise
+from .suite import DEFAULT_EPISODES, SUITES, ScenarioGroup, Suite
+
+__all__ = ["Case", "Evaluation", "Result", "evaluate", "oracle_suite"]
+
+
+@dataclass
+class Case:
+    """One policy on one case of a group: its episodes' records and their metrics."""
+
+    case: str
+    n_episodes: int
+    metrics: dict[str, float]
+    records: dict[str, np.ndarray]
+
+    @property
+    def returns(self) -> list[float]:
+        return [float(x) for x in self.records["return"]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"case": self.case, "n_episodes": self.n_episodes, "metrics": dict(self.metrics),
+                "returns": self.returns}
+
+
+@dataclass
+class Result:
+    """One policy on one scenario group: the group's metrics, each case's, and the policy's
+    normalised score on the group (see :mod:`vrd_gym.benchmark.stats`)."""
+
+    policy: str
+    kind: str
+    scenario: str
+    n_episodes: int
+    metrics: dict[str, float]
+    cases: list[Case] = field(default_factory=list)
+    description: str = ""
+    leg: str = ""
+    normalised_score: float = math.nan
+    normalised_score_ci: tuple[float, float] = (math.nan, math.nan)
+    normalised_episodes: int = 0
+    normalised_note: str = ""
+
+    def case(self, name: str) -> Case:
+        return next(c for c in self.cases if c.case == name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"policy": self.policy, "kind": self.kind, "scenario": self.scenario,
+                "n_episodes": self.n_episodes, "leg": self.leg,
+                "normalised_score": self.normalised_score,
+                "normalised_score_ci_low": self.normalised_score_ci[0],
+                "normalised_score_ci_high": self.normalised_score_ci[1],
+                "normalised_episodes": self.normalised_episodes,
+                "metrics": dict(self.metrics), "cases": [c.to_dict() for c in self.cases],
+                "description": self.description}
+
+
+@dataclass
+class Evaluation:
+    """Every result of a benchmark run, plus what is needed to report it."""
+
+    results: list[Result]
+    groups: list[ScenarioGroup]
+    episodes: int
+    wall_time_s: float
+    suite: Suite = field(default_factory=lambda: SUITES["vrd"])
+    histories: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    best_possible: dict[str, float] = field(default_factory=dict)
+
+    def result(self, policy: str, scenario: str) -> Result | None:
+        for r in self.results:
+            if r.policy == policy and r.scenario == scenario:
+                return r
+        return None
+
+    def group_results(self, scenario: str) -> list[Result]:
+        return [r for r in self.results if r.scenario == scenario]
+
+    def frame(self) -> Any:
+        """The results as a tidy pandas DataFrame: one row per policy and group (pandas is an
+        optional dependency, the ``report`` extra)."""
+        import pandas as pd  # noqa: PLC0415 - optional dependency
+
+        rows = []
+        for r in self.results:
+            rows.append({"policy": r.policy, "kind": r.kind, "scenario": r.scenario,
+                         "n_episodes": r.n_episodes, **r.metrics, "leg": r.leg,
+                         "normalised_score": r.normalised_score,
+                         "normalised_score_ci_low": r.normalised_score_ci[0],
+                         "normalised_score_ci_high": r.normalised_score_ci[1]})
+        return pd.DataFrame(rows)
+
+    def episodes_frame(self) -> Any:
+        """Every episode as a row of a pandas DataFrame: policy, group, case, episode index
+        and the records' quantities (:data:`~vrd_gym.benchmark.stats.EPISODE_FIELDS`)."""
+        import pandas as pd  # noqa: PLC0415 - optional dependency
+
+        parts = []
+        for r in self.results:
+            for c in r.cases:
+                d = {"policy": r.policy, "kind": r.kind, "scenario": r.scenario,
+                     "case": c.case, "episode": np.arange(c.n_episodes)}
+                d.update({k: c.records[k] for k in EPISODE_FIELDS})
+                parts.append(pd.DataFrame(d))
+        return pd.concat(parts, ignore_index=True)
+
+
+def _vector_env_class(env_id: str) -> type:
+    entry = gym_spec(env_id).vector_entry_point
+    if entry is None:
+        raise ValueError(f"{env_id} has no vector_entry_point: the benchmark runs the "
+                         "environment's native vector environment")
+    return load_env_creator(entry) if isinstance(entry, str) else entry
+
+
+def evaluate(
+    policies: Sequence[Policy],
+    groups: Sequence[ScenarioGroup] | None = None,
+    *,
+    suite: Suite | str = "vrd",
+    episodes: int = DEFAULT_EPISODES,
+    record_nominal: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> Evaluation:
+    """Run every policy on every scenario of ``groups`` (default: the whole ``suite``).
+
+    ``episodes`` is the episode count of a randomised scenario; deterministic ones run once; a
+    policy's ``max_episodes`` caps it (the first ones: the same seeds). With
+    ``record_nominal`` the time histories of the ``nominal`` group are kept (for the figure).
+    Every result then gets ``return_gap_to_oracle`` (against the suite's reference oracle
+    where it ran; NaN elsewhere) and its normalised score (NaN where the oracle of the
+    policy's leg did not run).
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes = {episodes!r} must be at least 1")
+    if isinstance(suite, str):
+        if suite not in SUITES:
+            raise ValueError(f"unknown suite {suite!r}; valid: {', '.join(SUITES)}")
+        suite = SUITES[suite]
+    groups = list(suite.groups.values()) if groups is None else list(groups)
+    env_class = _vector_env_class(suite.env_id)
+    t0 = time.perf_counter()
+    ev = Evaluation([], groups, episodes, 0.0, suite)
+    for policy in policies:
+        for group in groups:
+            if progress is not None:
+                progress(f"{policy.name} on {group.name}")
+            cases: list[Case] = []
+            legs: list[str] = []
+            for sc in group.scenarios:
+                n = episodes if sc.randomised else 1
+                if policy.max_episodes is not None:
+                    n = min(n, int(policy.max_episodes))
+                record = record_nominal and group.name == "nominal"
+                run = rollout(policy, scenario=sc, n_episodes=n, env=env_class, record=record)
+                config = policy.env_config(sc.config)
+                records = episode_records(run.infos, config)
+                cases.append(Case(sc.name, n, summarise(records), records))
+                legs.extend(suite.leg_of(p) for p in run.params)
+                if record and run.histories is not None:
+                    ev.histories[policy.name] = {k: v[:, 0] for k, v in run.histories.items()}
+                    params = run.params[0]
+                    if isinstance(params, LanderParams):
+                        ev.best_possible[sc.name] = params.best_possible_deceleration_m_s2
+            group_records = {k: np.concatenate([c.records[k] for c in cases])
+                             for k in EPISODE_FIELDS}
+            leg = legs[0] if len(set(legs)) == 1 else "mixed"
+            ev.results.append(Result(policy.name, policy.kind, group.name,
+                                     sum(c.n_episodes for c in cases), summarise(group_records),
+                                     cases, policy.description, leg))
+    _add_oracle_gaps(ev)
+    _add_normalised_scores(ev)
+    ev.wall_time_s = time.perf_counter() - t0
+    return ev
+
+
+def _paired(a: Result, b: Result) -> tuple[np.ndarray, np.ndarray]:
+    """The returns of two results on the episodes both ran, case by case (the first ones of a
+    randomised case: the same seeds)."""
+    xs, ys = [], []
+    theirs = {c.case: c.records["return"] for c in b.cases}
+    for c in a.cases:
+        y = theirs.get(c.case)
+        if y is None:
+            continue
+        k = min(len(c.records["return"]), len(y))
+        xs.append(c.records["return"][:k])
+        ys.append(y[:k])
+    if not xs:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+def _reference_oracle(ev: Evaluation, scenario: str) -> Result | None:
+    rows = ev.group_results(scenario)
+    named = [r for r in rows if r.policy == ev.suite.reference_oracle]
+    return (named or [r for r in rows if r.kind == "oracle"] or [None])[0]
+
+
+def _add_oracle_gaps(ev: Evaluation) -> None:
+    """``return_gap_to_oracle`` of every result and case: the mean over the episodes both the
+    policy and the reference oracle ran, case by case (the first ones of a randomised case: the
+    same seeds), of the policy's return minus the oracle's; NaN where the oracle did not run.
+    A group's gap is the mean over all its paired episodes."""
+    for r in ev.results:
+        oracle = _reference_oracle(ev, r.scenario)
+        ref = {c.case: c.returns for c in oracle.cases} if oracle else {}
+        for c in r.cases:
+            c.metrics["return_gap_to_oracle"] = return_gap(c.returns, ref.get(c.case, []))
+        mine, theirs = _paired(r, oracle) if oracle is not None else (np.zeros(0), None)
+        r.metrics["return_gap_to_oracle"] = float(np.mean(mine - theirs)) if mine.size \
+            else math.nan
+
+
+def _add_normalised_scores(ev: Evaluation) -> None:
+    """Every result's normalised score on its group: 0 for the passive design of its leg, 1 for
+    the oracle of its leg, over the episodes the policy, that design and that oracle all ran."""
+    suite = ev.suite
+    for r in ev.results:
+        if r.leg == "mixed":
+            r.normalised_note = "its episodes are of several legs"
+            continue
+        passive = ev.result(suite.passive_of(r.leg), r.scenario)
+        oracle = ev.result(suite.oracle_of(r.leg), r.scenario)
+        if passive is None or oracle is None:
+            missing = [n for n, x in ((suite.passive_of(r.leg), passive),
+                                      (suite.oracle_of(r.leg), oracle)) if x is None]
+            r.normalised_note = f"needs {' and '.join(missing)} on this group"
+            continue
+        # the three on the same landings: the first ones of each case that all three ran
+        k_cases = []
+        for c in r.cases:
+            theirs = [x for x in (passive, oracle) if any(d.case == c.case for d in x.cases)]
+            if len(theirs) < 2:
+                continue
+            p_ret, o_ret = (x.case(c.case).records["return"] for x in theirs)
+            k = min(c.n_episodes, p_ret.size, o_ret.size)
+            k_cases.append((c.records["return"][:k], p_ret[:k], o_ret[:k]))
+        if not k_cases:
+            r.normalised_note = "no landing in common with the leg's passive design and oracle"
+            continue
+        rr, pp, oo = (np.concatenate(parts) for parts in zip(*k_cases))
+        score, lo, hi = normalised_score(rr, pp, oo)
+        r.normalised_score, r.normalised_score_ci = score, (lo, hi)
+        r.normalised_episodes = int(rr.size)
+
+
+def oracle_suite(
+    groups: Iterable[ScenarioGroup] | None = None,
+    *,
+    suite: Suite | str = "vrd",
+    episodes: int = DEFAULT_ORACLE_EPISODES,
+    settings: OracleSettings | None = None,
+    cache: bool | str | Path = True,
+    progress: bool = True,
+    oracle: OraclePolicy | None = None,
+) -> list[tuple[str, str, int, OracleResult]]:
+    """The oracle of every landing of the suite (or of ``groups``): ``episodes`` landings of a
+    randomised scenario (its first ones), one of a deterministic scenario. Returns ``(group,
+    case, episode index, result)`` per landing. ``oracle`` chooses the leg (the VRD's by
+    default)."""
+    if episodes < 1:
+        raise ValueError(f"episodes = {episodes!r} must be at least 1")
+    if isinstance(suite, str):
+        suite = SUITES[suite]
+    groups = list(suite.groups.values()) if groups is None else list(groups)
+    oracle = oracle or OraclePolicy()
+    env_class = _vector_env_class(suite.env_id)
+    labels: list[tuple[str, str, int]] = []
+    jobs: list[tuple[LanderParams, Any]] = []
+    for group in groups:
+        for sc in group.scenarios:
+            n = episodes if sc.randomised else 1
+            config = oracle.env_config(sc.config)
+            venv = env_class(n, config=config, parallel=False)
+            venv.reset(seed=sc.seed)  # the same draws as the benchmark's episodes
+            for i, p in enumerate(venv.params):
+                labels.append((group.name, sc.name, i))
+                jobs.append((p, config))
+            venv.close()
+    results = oracle_schedules(jobs, settings, cache=cache, progress=progress,
+                               label=f"{oracle.name} suite")
+    return [(*lab, r) for lab, r in zip(labels, results)]

@@ -1,0 +1,191 @@
+"""Trained stable-baselines3 agents as policies: :func:`load_agent`, :class:`AgentPolicy`.
+
+A trained agent is a folder holding ``model.zip`` (the stable-baselines3 model), with
+``vecnormalize.pkl`` (the ``VecNormalize`` statistics of the observations it was trained behind)
+and ``run.json`` (written by ``python -m agents.train``: the algorithm, the environment
+arguments, the frame skip and frame stack) beside it. stable-baselines3 and torch are optional
+dependencies (the ``train`` extra): they are imported by :func:`load_agent` only, so that the
+rest of the package runs without them.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .base import Policy
+
+__all__ = [
+    "AGENT_ENV_KEYS",
+    "DEFAULT_AGENTS_DIR",
+    "AgentPolicy",
+    "load_agent",
+    "shipped_agents",
+]
+
+#: Where ``all`` looks for shipped agents (a folder per agent holding ``model.zip``), relative
+#: to the working directory: the repository's ``agents/pretrained``.
+DEFAULT_AGENTS_DIR = Path("agents") / "pretrained"
+
+#: Environment arguments of a trained agent's run that define what it observes and commands;
+#: the evaluation gives them to the agent's environment (the scenario sets the rest).
+AGENT_ENV_KEYS = ("action_mode", "observe_params", "c_min", "c_max", "ctrl_dt", "sim_dt",
+                  "spring", "damped")
+
+
+class AgentPolicy(Policy):
+    """A trained stable-baselines3 model as a :class:`Policy` (deterministic actions).
+
+    ``normalizer`` is the ``VecNormalize`` the model was trained behind (its observation
+    statistics are applied, never updated), or None. ``env_overrides`` are the environment
+    arguments the model needs to see the observations it was trained on (e.g.
+    ``observe_params``). ``action_repeat`` k: the model decides at the first step of an
+    episode and every k steps after, and its action is held in between (a model trained with
+    rl-zoo3's ``FrameSkip``). ``frame_stack`` n: the model sees its last n (normalised)
+    observations side by side, zeros before the episode's first, as stable-baselines3's
+    ``VecFrameStack`` gives them (rl-zoo3's ``frame_stack``).
+    """
+
+    kind = "agent"
+
+    def __init__(self, model: Any, normalizer: Any = None, *, name: str = "agent",
+                 env_overrides: Mapping[str, Any] | None = None, description: str = "",
+                 action_repeat: int = 1, frame_stack: int = 1):
+        if action_repeat < 1:
+            raise ValueError(f"action_repeat = {action_repeat!r} must be at least 1")
+        if frame_stack < 1:
+            raise ValueError(f"frame_stack = {frame_stack!r} must be at least 1")
+        self.frame_stack = int(frame_stack)
+        self._stack: np.ndarray | None = None
+        self.model = model
+        self.action_repeat = int(action_repeat)
+        self._step = 0
+        self._held: np.ndarray | None = None
+        self.normalizer = normalizer
+        self.name = name
+        self.description = description
+        self._env_overrides = dict(env_overrides or {})
+
+    @property
+    def env_overrides(self) -> Mapping[str, Any]:
+        return MappingProxyType(dict(self._env_overrides))
+
+    def reset(self, n: int = 1) -> None:
+        self._step = 0
+        self._held = None
+        self._stack = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        held = self._held
+        if held is None or self._step % self.action_repeat == 0 or \
+                held.shape[:-1] != np.shape(obs)[:-1]:
+            o = np.asarray(obs, dtype=np.float32)
+            if self.normalizer is not None:
+                o = self.normalizer.normalize_obs(o)
+            if self.frame_stack > 1:
+                o = self._stacked(o)
+            action, _ = self.model.predict(o, deterministic=True)
+            held = self._held = np.asarray(action, dtype=np.float64)
+        self._step += 1
+        return held.copy()
+
+    def _stacked(self, o: np.ndarray) -> np.ndarray:
+        d = o.shape[-1]
+        stack = self._stack
+        if stack is None or stack.shape[:-1] != o.shape[:-1]:
+            stack = np.zeros((*o.shape[:-1], d * self.frame_stack), dtype=np.float32)
+        else:
+            stack = np.roll(stack, -d, axis=-1)
+        stack[..., -d:] = o
+        self._stack = stack
+        return stack
+
+
+def _algo_of(model_path: Path) -> str:
+    """``ppo`` or ``sac``, from ``run.json`` beside the model or the model file's metadata."""
+    run = model_path.parent / "run.json"
+    if run.is_file():
+        algo = json.loads(run.read_text()).get("algo")
+        if algo:
+            return str(algo).lower()
+    with zipfile.ZipFile(model_path) as zf:
+        data = json.loads(zf.read("data"))
+    module = str(data.get("policy_class", {}).get("__module__", ""))
+    for algo in ("ppo", "sac", "td3", "a2c", "ddpg"):
+        if f".{algo}." in module:
+            return algo
+    raise ValueError(f"{model_path}: cannot tell the algorithm; put a run.json with 'algo' "
+                     "beside it")
+
+
+def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
+    """A trained model as a policy: ``path`` is ``model.zip`` or a folder holding it.
+
+    ``vecnormalize.pkl`` beside the model supplies the observation statistics; ``run.json``
+    (written by ``python -m agents.train``) the algorithm and the environment arguments the
+    agent was trained with (:data:`AGENT_ENV_KEYS`). Imports stable-baselines3.
+    """
+    p = Path(path)
+    model_path = p / "model.zip" if p.is_dir() else p
+    if not model_path.is_file():
+        raise ValueError(f"no model file at {model_path}")
+    # torch and stable-baselines3 are optional dependencies (the train extra): imported here,
+    # when an agent is loaded, so that the package imports without them
+    import torch  # noqa: PLC0415
+
+    torch.set_num_threads(1)  # inference on small batches: threads only add overhead
+    import stable_baselines3 as sb3  # noqa: PLC0415
+
+    algo = _algo_of(model_path)
+    cls = getattr(sb3, algo.upper(), None)
+    if cls is None:
+        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3")
+    model = cls.load(str(model_path), device="cpu")
+    norm = None
+    norm_path = model_path.parent / "vecnormalize.pkl"
+    if norm_path.is_file():
+        with open(norm_path, "rb") as fh:
+            norm = pickle.load(fh)  # noqa: S301 - a file of the user's own training run
+        norm.training = False
+    env_overrides: dict[str, Any] = {}
+    repeat = stack = 1
+    description = f"{algo.upper()} ({model_path})"
+    run = model_path.parent / "run.json"
+    if run.is_file():
+        info = json.loads(run.read_text())
+        env_overrides = {k: v for k, v in (info.get("env_kwargs") or {}).items()
+                         if k in AGENT_ENV_KEYS}
+        repeat = int(info.get("action_repeat", 1))
+        stack = int(info.get("frame_stack") or 1)
+        steps = info.get("env_steps") or info.get("timesteps")
+        if steps:
+            given = env_overrides.get("spring", "vrd")
+            spring = "VRD" if given == "vrd" else given
+            description = (f"{algo.upper()} on the {spring} spring, {int(steps):,} control "
+                           f"steps, seed {info.get('seed')}"
+                           + (f", acts every {repeat} steps" if repeat > 1 else ""))
+    if name is None:
+        folder = model_path.parent
+        if model_path.name != "model.zip":
+            name = model_path.stem
+        else:  # agents.train's default layout is RUN/final/model.zip: name it after RUN
+            name = folder.parent.name if folder.name == "final" else folder.name
+    return AgentPolicy(model, norm, name=name, env_overrides=env_overrides,
+                       description=description, action_repeat=repeat, frame_stack=stack)
+
+
+def shipped_agents(agents_dir: str | Path | None = DEFAULT_AGENTS_DIR) -> dict[str, Path]:
+    """The agents of ``agents_dir``: each sub-folder holding a ``model.zip``, by folder name."""
+    if agents_dir is None:
+        return {}
+    d = Path(agents_dir)
+    if not d.is_dir():
+        return {}
+    return {sub.name: sub for sub in sorted(d.iterdir()) if (sub / "model.zip").is_file()}

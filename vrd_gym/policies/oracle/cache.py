@@ -1,0 +1,159 @@
+"""The oracle's results and their cache on disk.
+
+One JSON file per landing, keyed by a hash of the parameters, the environment configuration
+(its return-relevant part), the optimiser's settings and the code's version (the source of
+every module that determines the result), in ``$VRD_GYM_CACHE/oracle``, or ``.cache/oracle`` at
+the repository root.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...jsonsafe import json_safe
+from ...params import LanderParams
+from ..registry import policy_names
+from .settings import OracleSettings
+
+__all__ = ["OracleResult", "cache_dir", "code_version", "landing_key", "load", "store"]
+
+#: The package's folder (``vrd_gym``).
+_PACKAGE = Path(__file__).resolve().parents[2]
+
+#: The modules whose source determines an oracle result (the code's version of the cache key),
+#: relative to the package.
+_VERSION_MODULES: tuple[str, ...] = (
+    "policies/oracle", "policies/base.py", "policies/episodes.py", "policies/heuristics.py",
+    "policies/passive.py", "policies/registry.py", "params.py", "simulation.py",
+    "envs/_step.py", "envs/_config.py", "envs/observation.py", "envs/vector.py",
+    "envs/domain.py", "physics",
+)
+
+
+@dataclass
+class OracleResult:
+    """The optimised schedule of one landing and how it was found."""
+
+    key: str
+    params: dict[str, Any]
+    env: dict[str, Any]
+    settings: dict[str, Any]
+    actions: np.ndarray  # (steps of the episode, 2): the schedule replayed
+    episode_return: float
+    info: dict[str, Any]  # the last step's info of the optimised landing
+    base: str  # the base the best schedule was built on
+    base_returns: dict[str, float]  # every base's return (the heuristics' and the plans')
+    evaluations: int  # episodes simulated (bases included)
+    generations: int
+    history: list[float]  # best return after the bases (entry 0) and after each generation
+    wall_time_s: float
+    from_cache: bool = False
+
+    @property
+    def best_heuristic(self) -> tuple[str, float]:
+        """The best heuristic controller on this landing and its return."""
+        heuristics = set(policy_names("heuristics"))
+        names = [n for n in self.base_returns if n in heuristics]
+        if not names:
+            return "", math.nan
+        name = max(names, key=self.base_returns.__getitem__)
+        return name, self.base_returns[name]
+
+    def converged_generation(self, tol: float = 1e-3) -> int:
+        """The first generation after which the best return was within ``tol`` of the final."""
+        h = self.history
+        return next(i for i, r in enumerate(h) if r >= h[-1] - tol)
+
+    def to_json(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["actions"] = self.actions.tolist()
+        d.pop("from_cache")
+        return json_safe(d)
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> OracleResult:
+        d = dict(d)
+        d["actions"] = np.asarray(d["actions"], dtype=np.float64).reshape(-1, 2)
+        d["info"] = {k: (math.nan if v is None else v) for k, v in d["info"].items()}
+        return cls(**d, from_cache=True)
+
+
+def cache_dir() -> Path:
+    """``$VRD_GYM_CACHE/oracle``, else ``.cache/oracle`` at the repository root (the folder
+    holding ``pyproject.toml`` above the package), else in the working directory."""
+    env = os.environ.get("VRD_GYM_CACHE")
+    if env:
+        return Path(env) / "oracle"
+    root = _PACKAGE.parent
+    if (root / "pyproject.toml").is_file():
+        return root / ".cache" / "oracle"
+    return Path.cwd() / ".cache" / "oracle"
+
+
+_CODE_VERSION: str | None = None
+
+
+def code_version() -> str:
+    """A hash of the source of every module that determines an oracle result (the physics,
+    the environment's step, the heuristics, the oracle) and of the versions of the optimiser,
+    numpy and numba."""
+    global _CODE_VERSION
+    if _CODE_VERSION is None:
+        h = hashlib.sha256()
+        for rel in _VERSION_MODULES:
+            path = _PACKAGE / rel
+            files = sorted(path.glob("*.py")) if path.is_dir() else [path]
+            for f in files:
+                h.update(f.relative_to(_PACKAGE).as_posix().encode())
+                h.update(f.read_bytes())
+        # cma is an optional dependency (the oracle extra): imported when a key is made
+        import cma  # noqa: PLC0415
+        import numba
+
+        h.update(f"cma {cma.__version__} numpy {np.__version__} numba {numba.__version__}"
+                 .encode())
+        _CODE_VERSION = h.hexdigest()[:16]
+    return _CODE_VERSION
+
+
+def landing_key(params: LanderParams, env: Mapping[str, Any],
+                settings: OracleSettings | None = None) -> str:
+    """The cache key of one landing: a hash of its parameters, the oracle's environment
+    settings (:func:`~vrd_gym.policies.oracle.oracle_env`), the settings and
+    :func:`code_version`."""
+    blob = json.dumps({"params": params.to_dict(), "env": dict(env),
+                       "settings": asdict(settings or OracleSettings()),
+                       "code": code_version()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def load(path: Path, key: str) -> OracleResult | None:
+    """The cached result at ``path`` if it is the one of ``key`` (else None: missing, another
+    landing's, or unreadable)."""
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if d.get("key") != key:
+        return None
+    try:
+        return OracleResult.from_json(d)
+    except (TypeError, ValueError, KeyError):
+        return None
+
+
+def store(path: Path, result: OracleResult) -> None:
+    """Write ``result`` to ``path`` atomically (a concurrent reader never sees half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(result.to_json(), allow_nan=False))
+    os.replace(tmp, path)
