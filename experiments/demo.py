@@ -28,8 +28,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from experiments import oracle_figure
-from vrd_gym.benchmark import DEFAULT_EPISODES, evaluate, headline_markdown, print_tables, \
-    write_report
+from vrd_gym.benchmark import (
+    DEFAULT_EPISODES,
+    evaluate,
+    headline_markdown,
+    print_tables,
+    write_report,
+)
 from vrd_gym.benchmark.report import markdown_tables
 from vrd_gym.benchmark.runner import Evaluation
 from vrd_gym.policies import resolve_policies

@@ -34,8 +34,15 @@ import numpy as np
 from vrd_gym.envs import EnvConfig
 from vrd_gym.jsonsafe import json_safe
 from vrd_gym.params import GRAVITY_PRESETS, LanderParams
-from vrd_gym.policies import OraclePolicy, Policy, load_agent, make_policy, policy_names, \
-    rollout, shipped_agents
+from vrd_gym.policies import (
+    OraclePolicy,
+    Policy,
+    load_agent,
+    make_policy,
+    policy_names,
+    rollout,
+    shipped_agents,
+)
 from vrd_gym.policies.agent import DEFAULT_AGENTS_DIR
 
 #: The landings of the figure: title, parameters.
@@ -96,10 +103,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="where the trained agents are (default agents/pretrained)")
     args = parser.parse_args(argv)
 
-    import matplotlib
+    # matplotlib is an optional dependency (the plot extra)
+    import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415
 
     heuristics = [h for h in (make_policy(n) for n in policy_names("heuristics"))
                   if _leg(h) == "vrd"]

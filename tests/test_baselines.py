@@ -64,6 +64,7 @@ def test_a_passive_landing_is_the_physics_core_drop(name):
     assert m["bottom_out_rate"] == float(ref.bottomed_out)
 
 
+@pytest.mark.slow
 def test_every_baseline_runs_on_every_scenario_group():
     ev = evaluate(list(BASELINES.values()), episodes=3)
     assert len(ev.results) == len(BASELINES) * len(SUITE)

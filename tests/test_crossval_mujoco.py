@@ -30,6 +30,7 @@ def mujoco():
     [LanderParams(), LanderParams(leg_mass_kg=0.05, leg_mass_position=0.3, leg_inertia_kgm2=2e-4)],
     ids=["table2", "heavy-leg"],
 )
+@pytest.mark.optional
 def test_mujoco_model_matches_the_hand_derived_one(mujoco, params):
     check = cv.check_model(params, n_states=16)
     assert check["max_foot_position_diff_m"] < 1e-12
@@ -38,6 +39,7 @@ def test_mujoco_model_matches_the_hand_derived_one(mujoco, params):
         assert check[key] < 1e-12, (key, check[key])
 
 
+@pytest.mark.optional
 @pytest.mark.parametrize("case", cv.quick_cases(), ids=lambda c: c.label())
 def test_two_drops_within_the_bounds(mujoco, case):
     results = cv.compare_case(case, dt=1e-5, duration_s=DURATION_S, schemes=cv.DAMPING_SCHEMES)
@@ -52,6 +54,7 @@ def test_two_drops_within_the_bounds(mujoco, case):
     assert implicit.ours.inverted and implicit.ours.lifted_off
 
 
+@pytest.mark.optional
 def test_json_output_is_one_object(mujoco, tmp_path, capsys):
     rc = cv.main(["--json", "--quick", "--damping", "implicit", "--duration", "0.12",
                   "--out", str(tmp_path)])

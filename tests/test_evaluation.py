@@ -19,14 +19,17 @@ from vrd_gym.benchmark import (
     compare,
     episode_records,
     evaluate,
+    headline_markdown,
     resolve_suite,
     summarise,
     to_json,
     write_report,
 )
+from vrd_gym.benchmark.report import comparison_statement
 from vrd_gym.cli import main
 from vrd_gym.envs import EnvConfig
-from vrd_gym.policies import make_policy, resolve_policies, rollout
+from vrd_gym.policies import ConstantPolicy, make_policy, resolve_policies, rollout
+from vrd_gym.policies.oracle import OraclePolicy, OracleSettings
 
 
 def test_the_suite_is_fixed():
@@ -84,6 +87,7 @@ def test_policy_and_suite_names():
         resolve_suite("jupiter")
 
 
+@pytest.mark.slow
 def test_results_and_json_carry_every_metric(tmp_path):
     policies = resolve_policies("passive-vrd,ratchet-at-inversion", None)
     ev = evaluate(policies, episodes=4, record_nominal=True)
@@ -159,8 +163,6 @@ CHEAP = dict(popsize=4, starts=(("scale", 0.3),), n_start_bases=1, max_generatio
 
 
 def test_the_oracle_gap_and_the_normalised_score(tmp_path, monkeypatch):
-    from vrd_gym.policies.oracle import OraclePolicy, OracleSettings
-
     monkeypatch.setenv("VRD_GYM_CACHE", str(tmp_path / "cache"))
     oracle = OraclePolicy(OracleSettings(**CHEAP), max_episodes=2, progress=False)
     assert "oracle" not in [p.name for p in resolve_policies("all", None)]
@@ -215,3 +217,47 @@ def test_evaluate_command_oracle_episodes_option(capsys):
     err = capsys.readouterr().err
     assert err.startswith("vrd-gym evaluate: error: --oracle-episodes: must be at least 1")
     assert len(err.strip().splitlines()) == 1
+
+
+def test_comparisons_carry_paired_intervals_and_the_statements_follow_them():
+    """An agent (here a fixed action standing in for one) against the baselines and heuristics:
+    each comparison is over the same landings, with its paired bootstrap interval, and the
+    generated statement says "beats" exactly where the interval lies above zero."""
+    agent = ConstantPolicy([0.0, 1.0], name="half-damping-ratchet", kind="agent")
+    others = [make_policy(n) for n in ("passive-vrd", "ratchet-at-inversion", "constant-force")]
+    ev = evaluate([*others, agent], [SUITE["table5"]], episodes=30)
+    cmp = compare(ev)
+    assert cmp is not None and cmp["agent"] == "half-damping-ratchet" and cmp["best"]
+    alone = rollout(agent, SUITE["table5"].scenarios[0].config, n_episodes=30, seed=1000)
+    for row in cmp["rows"]:
+        theirs = rollout(make_policy(row["policy"]), SUITE["table5"].scenarios[0].config,
+                         n_episodes=30, seed=1000)
+        assert row["n_pairs"] == 30
+        assert row["difference"] == pytest.approx(np.mean(alone.returns - theirs.returns),
+                                                  abs=1e-12)
+        assert row["ci_low"] <= row["difference"] <= row["ci_high"]
+        expected = ("beats" if row["ci_low"] > 0 else "loses to" if row["ci_high"] < 0
+                    else "level with")
+        assert row["verdict"] == expected
+    text = comparison_statement(cmp)
+    for row in cmp["rows"]:
+        if row["verdict"] != "beats":
+            assert f"`{row['policy']}`" in text  # named with its interval
+    assert ("beats" in text) == (cmp["counts"]["beats"] > 0)
+    assert cmp["beats_all"] == (cmp["counts"]["beats"] == len(cmp["rows"]))
+    data = json.loads(json.dumps(to_json(ev), allow_nan=False))
+    assert {"difference", "ci_low", "ci_high", "verdict"} <= set(data["comparison"]["rows"][0])
+    assert data["statements"] == headline_markdown(ev)
+
+
+def test_the_oracle_command(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("VRD_GYM_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "oracle.json"
+    assert main(["oracle", "--suite", "nominal", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert [(r["group"], r["case"]) for r in rows] == [("nominal", "nominal")]
+    assert rows[0]["return"] >= rows[0]["heuristic_return"]
+    assert "1 landings (1 optimised now" in capsys.readouterr().out
+    assert main(["oracle", "--spring", "coil"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vrd-gym oracle: error: --spring:") and len(err.splitlines()) == 1

@@ -135,6 +135,7 @@ def test_single_and_batched_observations_agree():
         obs, *_ = env.step(a)
 
 
+@pytest.mark.slow
 def test_every_heuristic_runs_on_every_scenario_group():
     policies = [make_policy(n) for n in HEURISTICS]
     ev = evaluate(policies, episodes=3)

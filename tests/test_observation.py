@@ -131,9 +131,10 @@ def test_config_and_keywords_are_exclusive_and_names_are_checked():
         cfg.replace(c_max=-1.0)
 
 
+@pytest.mark.optional
 def test_make_vec_env_takes_the_config():
     pytest.importorskip("stable_baselines3")
-    from vrd_gym.sb3 import make_vec_env
+    from vrd_gym.sb3 import make_vec_env  # noqa: PLC0415 - needs the optional dependency
 
     venv = make_vec_env(2, seed=0, config=EnvConfig(observe_params=True))
     assert venv.reset().shape == (2, 14)
@@ -153,7 +154,7 @@ def test_disabled_autoreset_runs_each_episode_to_its_end_and_no_further():
             envs.reset(options={"reset_mask": np.array([False, False, True])})
         before = envs.quantities()["t"].copy()
         obs, rew, term, trunc, _ = envs.step(np.zeros((3, 2)))
-        for i, k_end in ended_at.items():  # sitting out: nothing moves, nothing is earned
+        for i in ended_at:  # sitting out: nothing moves, nothing is earned
             np.testing.assert_array_equal(obs[i], last[i])
             assert rew[i] == 0.0 and not term[i] and not trunc[i]
             assert envs.quantities()["t"][i] == before[i]

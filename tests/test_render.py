@@ -78,6 +78,7 @@ def test_renderer_rejects_tiny_frames():
         LanderRenderer(32, 32)
 
 
+@pytest.mark.optional
 def test_record_video(tmp_path):
     pytest.importorskip("moviepy")
     env = gym.make(ENV_ID, render_mode="rgb_array", max_episode_steps=40)

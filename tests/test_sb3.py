@@ -12,6 +12,7 @@ import vrd_gym  # noqa: F401 - registers the environment
 from vrd_gym import ENV_ID
 
 sb3 = pytest.importorskip("stable_baselines3")
+pytestmark = pytest.mark.optional
 
 from stable_baselines3.common.env_checker import check_env  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv  # noqa: E402
@@ -89,8 +90,8 @@ def test_bitwise_identical_to_dummy_vec_env_of_single_envs():
 def test_ppo_and_sac_train_on_it(algo):
     """A short run of each algorithm on the adapter: it takes the steps asked for, updates the
     network from the landings' rewards, and acts within the action space afterwards."""
-    import torch
-    from stable_baselines3 import PPO, SAC
+    import torch  # noqa: PLC0415 - the module is skipped without stable-baselines3
+    from stable_baselines3 import PPO, SAC  # noqa: PLC0415
 
     if algo == "ppo":
         venv = make_vec_env(4, seed=0)

@@ -74,6 +74,8 @@ def _small_config(tmp_path: Path, algo: str) -> Path:
     return path
 
 
+@pytest.mark.training
+@pytest.mark.optional
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_train_save_load_evaluate(tmp_path, algo, capsys):
     sys.path.insert(0, str(ROOT))
@@ -109,6 +111,7 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
         ev.result(f"tiny-{algo}", "nominal").metrics["return_mean"])
 
 
+@pytest.mark.optional
 def test_the_agent_holds_its_action_between_decisions(tmp_path):
     from vrd_gym.policies import AgentPolicy
 
@@ -126,6 +129,9 @@ def test_the_agent_holds_its_action_between_decisions(tmp_path):
     assert agent._stack.shape == (2, 18)
 
 
+@pytest.mark.training
+@pytest.mark.optional
+@pytest.mark.slow
 def test_rl_zoo3_trains_with_the_yaml(tmp_path):
     pytest.importorskip("rl_zoo3")
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID,

@@ -30,6 +30,7 @@ KWARGS = dict(domain="table5", observe_params=True, sensor_noise=0.01, drop_heig
               max_episode_steps=150)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("parallel", "mode"), [
     (False, AutoresetMode.NEXT_STEP), (True, AutoresetMode.NEXT_STEP),
     (False, AutoresetMode.SAME_STEP),

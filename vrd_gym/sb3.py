@@ -28,15 +28,15 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from .envs._config import EnvConfig
+from .envs.vector import VRDLanderVectorEnv
 
 __all__ = ["make_vec_env"]
 
 
 @functools.lru_cache(maxsize=1)
 def _adapter_class() -> type:
-    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
-
-    from .envs.vector import VRDLanderVectorEnv
+    # stable-baselines3 (and torch) are optional dependencies: imported on use only
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv  # noqa: PLC0415
 
     class VRDLanderSB3VecEnv(VecEnv):
         """A stable-baselines3 ``VecEnv`` over one :class:`VRDLanderVectorEnv`."""
@@ -129,7 +129,7 @@ def make_vec_env(n_envs: int, seed: int | None = None, *, config: EnvConfig | No
     training logs the episode returns and lengths.
     """
     # stable-baselines3 (and torch) are optional dependencies: imported on use only
-    from stable_baselines3.common.vec_env import VecMonitor
+    from stable_baselines3.common.vec_env import VecMonitor  # noqa: PLC0415
 
     venv = _adapter_class()(n_envs, config=config, **env_kwargs)
     if seed is not None:

@@ -29,13 +29,18 @@ policy's leg, 1: the oracle of that leg, on the same landings).
     print_tables(ev)
 """
 
-from .report import compare, headline_markdown, markdown_tables, print_tables, to_json, \
-    write_csv, write_report
+from .report import (
+    compare,
+    headline_markdown,
+    markdown_tables,
+    print_tables,
+    to_json,
+    write_csv,
+    write_report,
+)
 from .runner import Case, Evaluation, Result, evaluate, oracle_suite
-from .stats import METRICS, episode_records, normalised_score, paired_difference, summarise, \
-    verdict
-from .suite import DEFAULT_EPISODES, SUITE, SUITES, Scenario, ScenarioGroup, Suite, \
-    resolve_suite
+from .stats import METRICS, episode_records, normalised_score, paired_difference, summarise, verdict
+from .suite import DEFAULT_EPISODES, SUITE, SUITES, Scenario, ScenarioGroup, Suite, resolve_suite
 
 __all__ = [
     "DEFAULT_EPISODES",

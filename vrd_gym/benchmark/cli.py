@@ -125,7 +125,7 @@ def run_oracle_from_args(args: Any) -> int:
     rows = oracle_suite(groups, suite=suite, episodes=args.episodes, settings=OracleSettings(),
                         cache=not args.no_cache, oracle=oracle)
     wall = time.perf_counter() - t0
-    out = []
+    out: list[dict[str, Any]] = []
     for group, case, i, r in rows:
         h_name, h_ret = r.best_heuristic
         out.append({"group": group, "case": case, "episode": i, "key": r.key,

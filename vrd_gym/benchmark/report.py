@@ -29,6 +29,7 @@ __all__ = [
     "COLUMNS",
     "COMPARED",
     "compare",
+    "comparison_statement",
     "headline_markdown",
     "markdown_tables",
     "print_tables",
@@ -428,7 +429,7 @@ def plot_bars(ev: Evaluation, group: str, path: Path) -> Path | None:
     names = [r.policy for r in rows]
     colours = [_KIND_COLOURS.get(r.kind, "C1") for r in rows]
     y = np.arange(len(rows))
-    for ax, (key, std, label, scale) in zip(axes.flat, _BAR_METRICS):
+    for ax, (key, std, label, scale) in zip(axes.flat, _BAR_METRICS, strict=True):
         vals = np.array([r.metrics[key] for r in rows], dtype=float) * scale
         err = (np.array([r.metrics[std] for r in rows], dtype=float) * scale) if std else None
         ax.barh(y, np.nan_to_num(vals), xerr=err, color=colours, alpha=0.9,

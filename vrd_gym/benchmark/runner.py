@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from gymnasium.envs.registration import load_env_creator, spec as gym_spec
 
 from ..params import LanderParams
 from ..policies import Policy, rollout
+from ..policies.episodes import vector_env_class
 from ..policies.oracle import (
     DEFAULT_ORACLE_EPISODES,
     OraclePolicy,
@@ -28,7 +28,7 @@ from ..policies.oracle import (
     OracleSettings,
     oracle_schedules,
 )
-from .stats import EPISODE_FIELDS, episode_records, normalised_score, return_gap, summarise
+from .stats import EPISODE_FIELDS, normalised_score, return_gap, summarise
 from .suite import DEFAULT_EPISODES, SUITES, ScenarioGroup, Suite
 
 __all__ = ["Case", "Evaluation", "Result", "evaluate", "oracle_suite"]
@@ -134,14 +134,6 @@ class Evaluation:
         return pd.concat(parts, ignore_index=True)
 
 
-def _vector_env_class(env_id: str) -> type:
-    entry = gym_spec(env_id).vector_entry_point
-    if entry is None:
-        raise ValueError(f"{env_id} has no vector_entry_point: the benchmark runs the "
-                         "environment's native vector environment")
-    return load_env_creator(entry) if isinstance(entry, str) else entry
-
-
 def evaluate(
     policies: Sequence[Policy],
     groups: Sequence[ScenarioGroup] | None = None,
@@ -167,7 +159,7 @@ def evaluate(
             raise ValueError(f"unknown suite {suite!r}; valid: {', '.join(SUITES)}")
         suite = SUITES[suite]
     groups = list(suite.groups.values()) if groups is None else list(groups)
-    env_class = _vector_env_class(suite.env_id)
+    env_class = vector_env_class(suite.env_id)
     t0 = time.perf_counter()
     ev = Evaluation([], groups, episodes, 0.0, suite)
     for policy in policies:
@@ -183,7 +175,7 @@ def evaluate(
                 record = record_nominal and group.name == "nominal"
                 run = rollout(policy, scenario=sc, n_episodes=n, env=env_class, record=record)
                 config = policy.env_config(sc.config)
-                records = episode_records(run.infos, config)
+                records = suite.records(run.infos, config)
                 cases.append(Case(sc.name, n, summarise(records), records))
                 legs.extend(suite.leg_of(p) for p in run.params)
                 if record and run.histories is not None:
@@ -221,9 +213,11 @@ def _paired(a: Result, b: Result) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _reference_oracle(ev: Evaluation, scenario: str) -> Result | None:
+    """The suite's reference oracle on the group, else the first oracle there, else None."""
     rows = ev.group_results(scenario)
     named = [r for r in rows if r.policy == ev.suite.reference_oracle]
-    return (named or [r for r in rows if r.kind == "oracle"] or [None])[0]
+    oracles = named or [r for r in rows if r.kind == "oracle"]
+    return oracles[0] if oracles else None
 
 
 def _add_oracle_gaps(ev: Evaluation) -> None:
@@ -233,10 +227,12 @@ def _add_oracle_gaps(ev: Evaluation) -> None:
     A group's gap is the mean over all its paired episodes."""
     for r in ev.results:
         oracle = _reference_oracle(ev, r.scenario)
-        ref = {c.case: c.returns for c in oracle.cases} if oracle else {}
+        if oracle is None:
+            continue  # the gaps stay NaN
+        ref = {c.case: c.returns for c in oracle.cases}
         for c in r.cases:
             c.metrics["return_gap_to_oracle"] = return_gap(c.returns, ref.get(c.case, []))
-        mine, theirs = _paired(r, oracle) if oracle is not None else (np.zeros(0), None)
+        mine, theirs = _paired(r, oracle)
         r.metrics["return_gap_to_oracle"] = float(np.mean(mine - theirs)) if mine.size \
             else math.nan
 
@@ -268,7 +264,7 @@ def _add_normalised_scores(ev: Evaluation) -> None:
         if not k_cases:
             r.normalised_note = "no landing in common with the leg's passive design and oracle"
             continue
-        rr, pp, oo = (np.concatenate(parts) for parts in zip(*k_cases))
+        rr, pp, oo = (np.concatenate(parts) for parts in zip(*k_cases, strict=True))
         score, lo, hi = normalised_score(rr, pp, oo)
         r.normalised_score, r.normalised_score_ci = score, (lo, hi)
         r.normalised_episodes = int(rr.size)
@@ -294,7 +290,7 @@ def oracle_suite(
         suite = SUITES[suite]
     groups = list(suite.groups.values()) if groups is None else list(groups)
     oracle = oracle or OraclePolicy()
-    env_class = _vector_env_class(suite.env_id)
+    env_class = vector_env_class(suite.env_id)
     labels: list[tuple[str, str, int]] = []
     jobs: list[tuple[LanderParams, Any]] = []
     for group in groups:
@@ -309,4 +305,4 @@ def oracle_suite(
             venv.close()
     results = oracle_schedules(jobs, settings, cache=cache, progress=progress,
                                label=f"{oracle.name} suite")
-    return [(*lab, r) for lab, r in zip(labels, results)]
+    return [(*lab, r) for lab, r in zip(labels, results, strict=True)]

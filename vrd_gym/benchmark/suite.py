@@ -26,10 +26,13 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from .. import ENV_ID
 from ..envs import EnvConfig
 from ..params import GRAVITY_PRESETS
 from ..policies.passive import passive_name
+from .stats import episode_records
 
 __all__ = [
     "DEFAULT_EPISODES",
@@ -103,6 +106,9 @@ class Suite:
             and whose oracle scores 1 in the normalised score).
         passive_of, oracle_of: the registered names of a leg's passive design and oracle.
         reference_oracle: the oracle of the ``return_gap_to_oracle`` column.
+        records: the per-episode quantities of a case's last-step infos and configuration
+            (:func:`~vrd_gym.benchmark.stats.episode_records` for the lander: another
+            environment brings its own, with the same keys the summary reads).
     """
 
     name: str
@@ -113,6 +119,8 @@ class Suite:
     passive_of: Callable[[str], str]
     oracle_of: Callable[[str], str]
     reference_oracle: str = "oracle"
+    records: Callable[[Sequence[Mapping[str, Any]], Any], dict[str, np.ndarray]] = \
+        episode_records
     description: str = field(default="")
 
     def resolve(self, spec: str | Sequence[str]) -> list[ScenarioGroup]:

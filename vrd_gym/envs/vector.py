@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import logger
 from gymnasium.utils import seeding
@@ -147,8 +148,6 @@ class VRDLanderVectorEnv(VectorEnv):
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         if parallel is None:
-            import numba
-
             parallel = n >= PARALLEL_MIN_ENVS and numba.get_num_threads() >= PARALLEL_MIN_THREADS
         self.parallel = bool(parallel)
         self.single_action_space = cfg.action_space()
@@ -167,6 +166,9 @@ class VRDLanderVectorEnv(VectorEnv):
         self._pending_resets = 0  # sub-environments that autoreset at the next step
         self._never = np.zeros(n, dtype=np.bool_)
         self._finished = np.zeros(n, dtype=np.bool_)  # (the disabled mode) ended, not reset
+        self._n_finished = 0
+        self._same_step = mode is AutoresetMode.SAME_STEP
+        self._disabled = mode is AutoresetMode.DISABLED
         self._noise = cfg.sensor_noise
         self._reset_done = False
         self._last_obs = np.zeros((n, cfg.obs_dim), np.float32)
@@ -216,6 +218,7 @@ class VRDLanderVectorEnv(VectorEnv):
                             {**options, "params": per_env[i]})
         self._autoreset[mask] = False
         self._finished[mask] = False
+        self._n_finished = int(self._finished.sum())
         self._pending_resets = int(self._autoreset.sum())
         self._reset_done = True
         self._last_obs = obs
@@ -238,15 +241,16 @@ class VRDLanderVectorEnv(VectorEnv):
         rew = np.zeros(n, np.float64)
         term = np.zeros(n, np.bool_)
         trunc = np.zeros(n, np.bool_)
-        same_step = self.autoreset_mode is AutoresetMode.SAME_STEP
-        disabled = self.autoreset_mode is AutoresetMode.DISABLED
+        same_step = self._same_step
+        disabled = self._disabled
         skip = self._never if same_step else self._finished if disabled else self._autoreset
         if not np.isfinite(a).all():
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1) & ~skip)
             if bad.size:
                 raise ValueError(f"actions of sub-environment(s) {bad.tolist()} are not finite")
         if disabled:
-            obs[skip] = self._last_obs[skip]  # sitting out: the last observation
+            if self._n_finished:
+                obs[skip] = self._last_obs[skip]  # sitting out: the last observation
         elif self._pending_resets and not same_step:
             for i in np.flatnonzero(skip):
                 self._reset_one(int(i), obs[i], None)
@@ -273,7 +277,9 @@ class VRDLanderVectorEnv(VectorEnv):
                 infos = {"final_obs": final_obs, "_final_obs": done.copy(), "final_info": infos,
                          "_final_info": done.copy()}
         if disabled:
-            self._finished = self._finished | done
+            if n_ended:
+                self._finished = self._finished | done
+                self._n_finished = int(self._finished.sum())
         else:
             self._autoreset = done if not same_step else self._never
         self._last_obs = obs

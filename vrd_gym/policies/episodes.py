@@ -32,14 +32,15 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from gymnasium.envs.registration import load_env_creator, spec as gym_spec
+from gymnasium.envs.registration import load_env_creator
+from gymnasium.envs.registration import spec as gym_spec
 from gymnasium.vector import AutoresetMode
 from numpy.typing import ArrayLike
 
 from ..envs import EnvConfig, VRDLanderVectorEnv
 from .base import Policy
 
-__all__ = ["Rollout", "ScenarioLike", "rollout"]
+__all__ = ["Rollout", "ScenarioLike", "rollout", "vector_env_class"]
 
 
 class ScenarioLike(Protocol):
@@ -90,16 +91,21 @@ def _item(v: Any) -> Any:
     return v.item() if isinstance(v, np.generic) else v
 
 
-def _vector_class(env: str | type | None) -> type:
+def vector_env_class(env: str | type | None = None) -> type:
+    """The native vector environment class of ``env``: a class as it is, a Gymnasium id through
+    its ``vector_entry_point``, None the lander's."""
     if env is None:
         return VRDLanderVectorEnv
     if isinstance(env, type):
         return env
     entry = gym_spec(env).vector_entry_point
     if entry is None:
-        raise ValueError(f"env = {env!r} has no vector_entry_point: rollout needs the "
-                         "package's native vector environment")
-    return load_env_creator(entry) if isinstance(entry, str) else entry
+        raise ValueError(f"env = {env!r} has no vector_entry_point: episodes run on the "
+                         "environment's native vector environment")
+    cls = load_env_creator(entry) if isinstance(entry, str) else entry
+    if not isinstance(cls, type):
+        raise ValueError(f"env = {env!r}: its vector_entry_point is not a class")
+    return cls
 
 
 def rollout(
@@ -168,7 +174,7 @@ def rollout(
             raise ValueError("vector_env must be built with autoreset_mode="
                              "AutoresetMode.DISABLED")
         config = vector_env.config
-    cls = _vector_class(env)
+    cls = vector_env_class(env)
     if pol is not None and (config is not None or pol.env_overrides):
         # the environment's own configuration class (the lander's EnvConfig by default)
         config = pol.env_config(config if config is not None else
@@ -224,9 +230,14 @@ def _run_batch(venv: Any, pol: Policy | None, schedule: np.ndarray | None, m: in
     options = None if params is None else {"params": params}
     obs, _ = venv.reset(seed=seed, options=options)
     act_dim = int(np.prod(venv.single_action_space.shape))
-    if schedule is not None and schedule.shape[2] != act_dim:
-        raise ValueError(f"the schedule's actions have {schedule.shape[2]} components; the "
-                         f"environment's have {act_dim}")
+    steps_of: np.ndarray | None = None
+    if schedule is not None:
+        if schedule.shape[2] != act_dim:
+            raise ValueError(f"the schedule's actions have {schedule.shape[2]} components; the "
+                             f"environment's have {act_dim}")
+        # step-major and contiguous, so that each step's actions are one row without a copy
+        steps_of = np.ascontiguousarray(np.broadcast_to(
+            schedule.transpose(1, 0, 2), (schedule.shape[1], m, act_dim)))
     batch_params = list(venv.params)
     if pol is not None:
         pol.reset(m)
@@ -243,30 +254,32 @@ def _run_batch(venv: Any, pol: Policy | None, schedule: np.ndarray | None, m: in
             hist[key] = [np.asarray(value, dtype=np.float64).copy()]
         hist["reward"] = [np.zeros(m)]
     k = 0
-    while not done.all():
-        if schedule is None:
+    finished = 0
+    while finished < m:
+        if steps_of is None:
             assert pol is not None
-            a = np.asarray(pol.act(obs), dtype=np.float64).reshape(m, act_dim)
+            a = np.ascontiguousarray(
+                np.asarray(pol.act(obs), dtype=np.float64).reshape(m, act_dim))
         else:
-            a = schedule[:, min(k, schedule.shape[1] - 1)]
-            if a.shape[0] != m:
-                a = np.broadcast_to(a, (m, act_dim))
-        a = np.ascontiguousarray(a)
+            a = steps_of[min(k, steps_of.shape[0] - 1)]
         if record_actions:
             actions.append(np.where(done[:, None], np.nan, a))
         obs, rew, term, trunc, info = venv.step(a)
         k += 1
-        live = ~done
-        sums[live] += rew[live]
-        ended = (term | trunc) & live
-        for i in np.flatnonzero(ended):
-            infos[i] = {key: _item(v[i]) for key, v in info.items() if not key.startswith("_")}
-            lengths[i] = k
+        # an ended episode sits out the others' steps (disabled autoreset): reward 0, no flags
+        sums += rew
         if record:
             for key, value in venv.quantities().items():
                 hist[key].append(np.where(done, np.nan, value))
             hist["reward"].append(np.where(done, np.nan, rew))
-        done |= ended
+        if info:  # the package's vector envs give infos only at an episode's end
+            ended = term | trunc
+            for i in np.flatnonzero(ended):
+                infos[i] = {key: _item(v[i]) for key, v in info.items()
+                            if not key.startswith("_")}
+                lengths[i] = k
+            finished += int(ended.sum())
+            done |= ended
     return _Batch(infos, batch_params, sums, lengths, actions, hist)  # type: ignore[arg-type]
 
 
@@ -280,7 +293,8 @@ def _pad(rows: list[np.ndarray], length: int) -> np.ndarray:
 def _join(parts: list[_Batch], record: bool, record_actions: bool) -> Rollout:
     infos = [i for p in parts for i in p.infos]
     returns = np.array([float(i.get("episode_return", s)) for i, s in
-                        zip(infos, np.concatenate([p.reward_sums for p in parts]))])
+                        zip(infos, np.concatenate([p.reward_sums for p in parts]),
+                            strict=True)])
     out = Rollout(infos, [x for p in parts for x in p.params], returns,
                   np.concatenate([p.reward_sums for p in parts]),
                   np.concatenate([p.lengths for p in parts]))

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from ...jsonsafe import json_safe
@@ -117,7 +118,6 @@ def code_version() -> str:
                 h.update(f.read_bytes())
         # cma is an optional dependency (the oracle extra): imported when a key is made
         import cma  # noqa: PLC0415
-        import numba
 
         h.update(f"cma {cma.__version__} numpy {np.__version__} numba {numba.__version__}"
                  .encode())

@@ -140,12 +140,13 @@ def _optimise(params: LanderParams, env: dict[str, Any], settings: OracleSetting
             generation -= 1
             break
         asked = [np.array(r.es.ask()) for r in live]
-        acts = np.concatenate([r.sched.actions(x) for r, x in zip(live, asked)])
+        acts = np.concatenate([r.sched.actions(x)
+                               for r, x in zip(live, asked, strict=True)])
         res = sim.run(acts)
         evaluations += len(acts)
         before = best_return
         j = 0
-        for run, x in zip(live, asked):
+        for run, x in zip(live, asked, strict=True):
             ret = res.returns[j: j + len(x)]
             j += len(x)
             run.es.tell(list(x), list(-ret))  # CMA-ES minimises
@@ -164,6 +165,7 @@ def _optimise(params: LanderParams, env: dict[str, Any], settings: OracleSetting
     if best_sched is None:
         actions, info, base_name = best_base.actions, best_base.info, best_base.name
     else:
+        assert best_x is not None  # set with best_sched
         full = best_sched.actions(best_x)
         final = sim.run(full)
         evaluations += 1
@@ -191,7 +193,11 @@ def _progress(total: int, enabled: bool) -> Any:
     try:
         from rich.console import Console  # noqa: PLC0415
         from rich.progress import (  # noqa: PLC0415
-            BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
             TimeRemainingColumn,
         )
     except ImportError:
@@ -213,9 +219,9 @@ def oracle_schedules(
     once), with a progress bar over the landings still to optimise."""
     settings = settings or OracleSettings()
     envs = [oracle_env(c) for _, c in jobs]
-    keys = [landing_key(p, e, settings) for (p, _), e in zip(jobs, envs)]
+    keys = [landing_key(p, e, settings) for (p, _), e in zip(jobs, envs, strict=True)]
     unique: dict[str, tuple[LanderParams, dict[str, Any]]] = {}
-    for k, (p, _), e in zip(keys, jobs, envs):
+    for k, (p, _), e in zip(keys, jobs, envs, strict=True):
         unique.setdefault(k, (p, e))
     folder = _folder(cache)
     done: dict[str, OracleResult] = {}

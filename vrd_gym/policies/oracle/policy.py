@@ -64,8 +64,9 @@ class OraclePolicy(Policy):
         if spring != "vrd":
             self.name = f"oracle-{spring}"
             self.description = self.description + f" ({spring} spring)"
-        self._env = {"spring": spring, "action_mode": "damping+ratchet", "c_min": float(c_min),
-                     "c_max": float(c_max), "ctrl_dt": float(ctrl_dt)}
+        self._env: dict[str, Any] = {
+            "spring": spring, "action_mode": "damping+ratchet", "c_min": float(c_min),
+            "c_max": float(c_max), "ctrl_dt": float(ctrl_dt)}
         oracle_env(EnvConfig(**self._env))  # a bad range fails here, not at the first episode
         self.results: list[OracleResult] = []
         self._schedules: list[np.ndarray] = []

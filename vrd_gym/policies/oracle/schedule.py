@@ -133,7 +133,8 @@ def base_schedules(params: LanderParams, config: EnvConfig | None = None,
         variants = [(f, hold) for hold in (False, True) for f in plans]
         acts = np.stack([_plan(params, env, f, hold) for f, hold in variants])
         run = rollout(acts, EnvConfig(**env), params=params, parallel=False)
-        for (f, hold), a, n, info in zip(variants, acts, run.lengths, run.infos):
+        for (f, hold), a, n, info in zip(variants, acts, run.lengths, run.infos,
+                                              strict=True):
             name = f"constant-force-plan-{f:g}" + ("-hold" if hold else "")
             out.append(BaseSchedule(name, a[: max(int(n), 1)].copy(),
                                     float(info["episode_return"]), info))
