@@ -8,6 +8,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 from vrd_gym import ENV_ID, LanderParams
 from vrd_gym.envs import EnvConfig, VRDLanderVectorEnv
@@ -137,6 +138,12 @@ def test_the_policy_overrides_and_the_bad_arguments():
     venv = VRDLanderVectorEnv(2)
     with pytest.raises(ValueError, match="DISABLED"):
         rollout(policy, vector_env=venv, n_episodes=2)
+    disabled = VRDLanderVectorEnv(2, autoreset_mode=AutoresetMode.DISABLED)
+    with pytest.raises(ValueError, match="lacks"):  # the linear spring the policy needs
+        rollout(policy, vector_env=disabled, n_episodes=2)
+    reused = VRDLanderVectorEnv(2, config=policy.env_config(TABLE5),
+                                autoreset_mode=AutoresetMode.DISABLED)
+    np.testing.assert_array_equal(rollout(policy, vector_env=reused, seed=0).returns, run.returns)
 
 
 def test_the_environment_by_its_gymnasium_id():

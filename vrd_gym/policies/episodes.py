@@ -134,8 +134,8 @@ def rollout(
         params: the episodes' parameters instead of the domain's draws: one parameter set for
             every episode, or a sequence of ``n`` of them.
         scenario: a configuration and a seed together (instead of ``config`` and ``seed``).
-        n_episodes: how many episodes (default: the length of ``params`` or of the schedule,
-            else 1).
+        n_episodes: how many episodes (default: ``vector_env``'s sub-environments, else the
+            length of ``params`` or the schedule's sequences, else 1).
         seed: episode ``i`` is seeded ``seed + i``.
         env: the vector environment class or its Gymnasium id (default: the lander's).
         vector_env: an environment of this kind to reuse, built with ``autoreset_mode=
@@ -175,6 +175,10 @@ def rollout(
                              "AutoresetMode.DISABLED")
         config = vector_env.config
     cls = vector_env_class(env)
+    if vector_env is not None and pol is not None and \
+            pol.env_config(vector_env.config).kwargs != vector_env.config.kwargs:
+        raise ValueError(f"{pol.name} needs the settings {dict(pol.env_overrides)!r}, which "
+                         "the given vector_env lacks")
     if pol is not None and (config is not None or pol.env_overrides):
         # the environment's own configuration class (the lander's EnvConfig by default)
         config = pol.env_config(config if config is not None else
@@ -183,8 +187,12 @@ def rollout(
     per_episode = params is not None and isinstance(params, Sequence) and \
         not isinstance(params, str)
     if n_episodes is None:
-        n_episodes = len(params) if per_episode else (
-            schedule.shape[0] if schedule is not None and schedule.shape[0] > 1 else 1)
+        if vector_env is not None:
+            n_episodes = int(vector_env.num_envs)
+        elif per_episode:
+            n_episodes = len(params)
+        else:
+            n_episodes = schedule.shape[0] if schedule is not None else 1
     n = int(n_episodes)
     if n < 1:
         raise ValueError(f"n_episodes = {n_episodes!r} must be at least 1")
