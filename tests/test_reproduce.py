@@ -264,7 +264,7 @@ def test_rollout_policies_by_name():
     pols, notes = R.rollout_policies("passive-linear,constant-force")
     assert [p.name for p in pols] == ["passive-linear", "constant-force"]
     assert [p.kind for p in pols] == ["passive", "heuristic"] and notes == []
-    mine, _ = R.rollout_policies(["vrd_gym.heuristics:RatchetAtInversion"])
+    mine, _ = R.rollout_policies(["vrd_gym.policies.heuristics:RatchetAtInversion"])
     assert mine[0].name == "ratchet-at-inversion"
     with pytest.raises(ValueError, match="--policies: unknown policy 'no-such-policy'"):
         R.rollout_policies("passive-vrd,no-such-policy")

@@ -1,7 +1,7 @@
 """Policy rollouts: the environment's policies (passive baselines, heuristic controllers,
 shipped agents) on five scenarios (time histories) and over the Table 5 grids (metric maps).
 
-Every call into vrd_gym's evaluation layer goes through the adapter block at the top of this
+Every call into vrd_gym's policies layer goes through the adapter block at the top of this
 module: :func:`rollout_policies` turns names into policies, :func:`run_landing` runs one landing.
 The rest of the section sees only :class:`Landing` records.
 """
@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from vrd_gym.baselines import Policy
-from vrd_gym.evaluation import load_agent, resolve_policies, run_episodes, shipped_agents
+from vrd_gym.envs import EnvConfig
+from vrd_gym.policies import Policy, load_agent, resolve_policies, rollout, shipped_agents
 
 from . import style
 from .context import Context
@@ -54,9 +54,9 @@ _MAP_KEYS = ("peak_over_best", "peak_deceleration", "rebound_height", "bottomed_
              "settled", "episode_return")
 
 
-# ======================================================== adapter to vrd_gym.evaluation ==
+# ========================================================== adapter to vrd_gym.policies ==
 #: The function that runs the landings, as the report names it.
-ROLLOUT_API = "vrd_gym.evaluation.run_episodes"
+ROLLOUT_API = "vrd_gym.policies.rollout"
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ class Landing:
 def run_landing(policy: Policy, env_kwargs: dict[str, Any], record: bool = False) -> Landing:
     """One landing of ``policy`` in the environment configured by ``env_kwargs`` (every rollout
     is deterministic: nothing drawn, no sensor noise)."""
-    batch = run_episodes(policy, 1, seed=ROLLOUT_SEED, env_kwargs=env_kwargs, record=record)
+    batch = rollout(policy, EnvConfig(**env_kwargs), seed=ROLLOUT_SEED, record=record)
     history = None if batch.histories is None else {
         k: v[:, 0] for k, v in batch.histories.items()}
     return Landing(batch.infos[0], history)
@@ -81,7 +81,7 @@ def run_landing(policy: Policy, env_kwargs: dict[str, Any], record: bool = False
 def rollout_policies(spec: str | Sequence[str] | None = None) -> tuple[list[Policy], list[str]]:
     """The rollouts section's policies and notes on what was skipped.
 
-    ``spec`` (names as :func:`vrd_gym.evaluation.resolve_policies` takes them, with the shipped
+    ``spec`` (names as :func:`vrd_gym.policies.resolve_policies` takes them, with the shipped
     agents of :data:`AGENTS_DIR`) must resolve entirely; ValueError otherwise. None is
     :data:`DEFAULT_ROLLOUT_POLICIES` plus every shipped agent that loads: an agent is skipped,
     with a note, when stable-baselines3 is missing or its files do not load.
