@@ -29,12 +29,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vrd_gym.jsonsafe import json_safe
 from vrd_gym.params import SPRING_MODELS, LanderParams
 from vrd_gym.physics import kernel as K
 from vrd_gym.physics.metrics import DropMetrics, metrics_from_acc
 from vrd_gym.physics.model import TableSet, initial_state, pack
 from vrd_gym.simulation import simulate_drop
-from vrd_gym.jsonsafe import json_safe
 
 __all__ = [
     "BOUND_METRIC",
@@ -396,10 +396,10 @@ class MujocoLander:
         mj, m, d = self._mj, self.model, self.data
         mj.mj_resetData(m, d)
         s0 = initial_state(self.params)
-        d.qpos[self.qy] = s0[0]
-        d.qpos[self.qphi] = s0[2]
-        d.qvel[self.dy] = s0[1]
-        d.qvel[self.dphi] = s0[3]
+        d.qpos[self.qy] = s0[K.State.Y]
+        d.qpos[self.qphi] = s0[K.State.PHI]
+        d.qvel[self.dy] = s0[K.State.VY]
+        d.qvel[self.dphi] = s0[K.State.VPHI]
         mj.mj_forward(m, d)  # kinematics for the forces
         e0 = self.energy()
         # the continuous acceleration at touchdown (the velocity is exact here)
@@ -472,11 +472,11 @@ class MujocoLander:
         d.qfrc_applied[:] = 0.0
         t = dt * np.arange(n + 1)
         acc_row = _accumulators(p, t, y, vy, phi, acc, fn_hist, foot_z, dt)
-        acc_row[K.A_W_HINGE] = w_hinge
-        acc_row[K.A_W_GROUND] = w_ground
-        acc_row[K.A_W_FRICTION] = w_friction
-        acc_row[K.A_W_STOP] = w_stop
-        acc_row[K.A_W_RATCHET] = w_ratchet
+        acc_row[K.Acc.W_HINGE] = w_hinge
+        acc_row[K.Acc.W_GROUND] = w_ground
+        acc_row[K.Acc.W_FRICTION] = w_friction
+        acc_row[K.Acc.W_STOP] = w_stop
+        acc_row[K.Acc.W_RATCHET] = w_ratchet
         metrics = metrics_from_acc(p, acc_row, initial_state(p), e0, e_now)
         return MujocoDrop(p, dt, t, y, vy, phi, vphi, acc, fn_hist, foot_z, metrics,
                           time.perf_counter() - t_wall)
@@ -501,35 +501,35 @@ def _accumulators(
     time, so the lowest point is y_{k-1}, reached at t_{k-1}. E_d integrates F_n y' up to it.
     """
     a = np.zeros(K.N_ACC)
-    a[K.A_T] = t[-1]
+    a[K.Acc.T] = t[-1]
     steps = slice(1, None)
-    a[K.A_PEAK_DEC] = acc[steps].max()
-    a[K.A_PEAK_SF] = a[K.A_PEAK_DEC] + p.gravity_m_s2
-    a[K.A_PEAK_FN] = max(0.0, fn[steps].max())
-    a[K.A_Y_MIN] = y.min()
-    a[K.A_CRASHED] = float(np.any(y[steps] <= 0.0))
-    a[K.A_PHI_MAX] = max(0.0, phi[steps].max())
+    a[K.Acc.PEAK_DEC] = acc[steps].max()
+    a[K.Acc.PEAK_SF] = a[K.Acc.PEAK_DEC] + p.gravity_m_s2
+    a[K.Acc.PEAK_FN] = max(0.0, fn[steps].max())
+    a[K.Acc.Y_MIN] = y.min()
+    a[K.Acc.CRASHED] = float(np.any(y[steps] <= 0.0))
+    a[K.Acc.PHI_MAX] = max(0.0, phi[steps].max())
     over = np.flatnonzero(phi[steps] > p.stroke_angle_rad)
-    a[K.A_BOTTOMED] = float(over.size > 0)
-    a[K.A_T_BOTTOM] = t[1 + over[0]] if over.size else -1.0
+    a[K.Acc.BOTTOMED] = float(over.size > 0)
+    a[K.Acc.T_BOTTOM] = t[1 + over[0]] if over.size else -1.0
     work = -fn[steps] * 0.5 * (vy[:-1] + vy[1:]) * dt  # F_n dy_G of each step
     up = np.flatnonzero(vy[steps] >= 0.0)
     if up.size:
         k = 1 + int(up[0])
-        a[K.A_INVERTED] = 1.0
-        a[K.A_T_INV] = t[k - 1]
-        a[K.A_Y_INV] = y[k - 1]
-        a[K.A_PEAK_DEC_STROKE] = acc[1 : k + 1].max()
+        a[K.Acc.INVERTED] = 1.0
+        a[K.Acc.T_INV] = t[k - 1]
+        a[K.Acc.Y_INV] = y[k - 1]
+        a[K.Acc.PEAK_DEC_STROKE] = acc[1 : k + 1].max()
         # the steps down, and the half step down before the lowest point
-        a[K.A_ED] = float(work[: k - 1].sum() - fn[k] * 0.5 * vy[k - 1] * dt)
-        a[K.A_Y_MAX_POST] = y[k - 1 :].max()
-        a[K.A_LIFTOFF] = float(np.any(foot_z[k:] > 0.0))
+        a[K.Acc.ED] = float(work[: k - 1].sum() - fn[k] * 0.5 * vy[k - 1] * dt)
+        a[K.Acc.Y_MAX_POST] = y[k - 1 :].max()
+        a[K.Acc.LIFTOFF] = float(np.any(foot_z[k:] > 0.0))
     else:
-        a[K.A_PEAK_DEC_STROKE] = a[K.A_PEAK_DEC]
-        a[K.A_ED] = float(work.sum())
-        a[K.A_T_INV] = math.nan
-        a[K.A_Y_INV] = math.nan
-        a[K.A_Y_MAX_POST] = -math.inf
+        a[K.Acc.PEAK_DEC_STROKE] = a[K.Acc.PEAK_DEC]
+        a[K.Acc.ED] = float(work.sum())
+        a[K.Acc.T_INV] = math.nan
+        a[K.Acc.Y_INV] = math.nan
+        a[K.Acc.Y_MAX_POST] = -math.inf
     return a
 
 
@@ -572,7 +572,8 @@ def check_model(params: LanderParams, n_states: int = 64, seed: int = 0) -> dict
         worst["foot_jacobian"] = max(worst["foot_jacobian"],
                                      float(np.abs(theirs_jac - ours_jac).max() / s))
         mj.mj_fullM(m, d, full)
-        mt, m12, m22, qy, qphi, *_ = K._forces(y, vy, phi, vphi, 0.0, row, tables)
+        f = K.forces(y, vy, phi, vphi, 0.0, row, tables)[0]
+        mt, m12, m22, qy, qphi = f.m11, f.m12, f.m22, f.qy, f.qphi
         mk = float(K.spring_torque(phi, row, tables)[0])
         ours_m = np.array([[mt, m12], [m12, m22]])
         theirs_m = full[np.ix_([iy, ip], [iy, ip])]
@@ -586,8 +587,8 @@ def check_model(params: LanderParams, n_states: int = 64, seed: int = 0) -> dict
     # free fall at the touchdown state, under gravity alone
     s0 = initial_state(params)
     mj.mj_resetData(m, d)
-    d.qpos[lander.qy], d.qpos[lander.qphi] = s0[0], s0[2]
-    d.qvel[iy], d.qvel[ip] = s0[1], s0[3]
+    d.qpos[lander.qy], d.qpos[lander.qphi] = s0[K.State.Y], s0[K.State.PHI]
+    d.qvel[iy], d.qvel[ip] = s0[K.State.VY], s0[K.State.VPHI]
     mj.mj_forward(m, d)
     g = params.gravity_m_s2
     free_fall = max(abs(d.qacc[iy] + g), abs(d.qacc[ip]) * s) / g

@@ -7,6 +7,7 @@ import pytest
 
 from vrd_gym.params import SPRING_MODELS, LanderParams
 from vrd_gym.physics import kernel as K
+from vrd_gym.physics import laws
 from vrd_gym.physics.reference import reference_drop
 from vrd_gym.simulation import DEFAULT_SIM_DT, LanderBatch, SimulationError, simulate_drop
 
@@ -108,20 +109,20 @@ def test_branch_free_atan_and_cos_sin_match_libm():
     @numba.njit
     def evaluate(x, out):
         for i in range(x.size):
-            out[0, i] = K._atan(x[i])
-            out[1, i], out[2, i] = K._cos_sin(x[i])
+            out[0, i] = laws.atan(x[i])
+            out[1, i], out[2, i] = laws.cos_sin(x[i])
 
     rng = np.random.default_rng(0)
     x = np.concatenate([
         rng.standard_normal(200_000) * 10.0 ** rng.uniform(-8, 6, 200_000),
         np.linspace(-7.0, 7.0, 100_001),
-        [0.0, 0.66, K._T3P8, math.pi / 4, math.pi / 2, math.pi, 1e6],
+        [0.0, 0.66, laws._T3P8, math.pi / 4, math.pi / 2, math.pi, 1e6],
     ])
     out = np.empty((3, x.size))
     evaluate(x, out)
     atan_ulp = np.abs(out[0] - np.arctan(x)) / np.spacing(np.abs(np.arctan(x)) + 1e-300)
     assert atan_ulp.max() <= 1.0
-    assert np.arctan(np.inf) == K._atan(np.inf) and math.isnan(K._atan(np.nan))
+    assert np.arctan(np.inf) == laws.atan(np.inf) and math.isnan(laws.atan(np.nan))
     small = np.abs(x) < 1e3  # the angles the kernel sees are a few radians
     for got, ref in ((out[1], np.cos(x)), (out[2], np.sin(x))):
         assert np.max(np.abs(got - ref)[small]) <= np.spacing(1.0)

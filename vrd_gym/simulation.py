@@ -11,17 +11,26 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import auto
 
 import numpy as np
 
 from .params import LanderParams, ParamsCache
 from .physics import kernel as K
-from .physics.metrics import N_DROP_CONSTANTS, DropMetrics, drop_constants, metrics_from_acc
+from .physics.kernel import Acc, State
+from .physics.layout import Layout
+from .physics.metrics import (
+    N_DROP_CONSTANTS,
+    DropMetrics,
+    dissipated,
+    drop_constants,
+    metrics_from_acc,
+)
 from .physics.model import TableSet, initial_acc, initial_state, pack
 
 __all__ = [
-    "DEFAULT_SIM_DT",
     "DEFAULT_DURATION_S",
+    "DEFAULT_SIM_DT",
     "DropResult",
     "LanderBatch",
     "SimulationError",
@@ -58,12 +67,12 @@ class LanderBatch:
         n = len(params)
         self.params: list[LanderParams] = list(params)
         self.param_rows = np.zeros((n, K.N_PARAMS))
-        self.state = np.zeros((n, 4))
-        self.state0 = np.zeros((n, 4))
+        self.state = np.zeros((n, len(State)))
+        self.state0 = np.zeros((n, len(State)))
         self.acc = np.zeros((n, K.N_ACC))
         self.energy0 = np.zeros(n)
         self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
-        self._energy = np.zeros((n, 3))
+        self._energy = np.zeros((n, len(K.Energy)))
         self.drop_constants = np.zeros((n, N_DROP_CONSTANTS))  # the metrics' per-drop constants
         # what a reset with a LanderParams object gives, so that resetting to a repeated
         # parameter set (a fixed domain) costs a few row copies
@@ -94,7 +103,7 @@ class LanderBatch:
         s0 = initial_state(params)
         state = s0[None, :].copy()
         damping = np.array([params.effective_hinge_damping])
-        energy = np.zeros((1, 3))
+        energy = np.zeros((1, len(K.Energy)))
         K.energy_batch(state, row, self.tables.array, damping, 0.0, energy)
         K.start_leapfrog(state, row, self.tables.array, damping, self.sim_dt)
         return (row[0], s0, state[0], initial_acc(s0), float(energy.sum()),
@@ -115,17 +124,17 @@ class LanderBatch:
         )
 
     def check_finite(self) -> None:
-        bad = np.flatnonzero(self.acc[:, K.A_NONFINITE])
+        bad = np.flatnonzero(self.acc[:, Acc.NONFINITE])
         if bad.size:
             i = int(bad[0])
             raise SimulationError(
-                f"lander {i} became non-finite at t = {self.acc[i, K.A_T]:.6g} s after touchdown "
+                f"lander {i} became non-finite at t = {self.acc[i, Acc.T]:.6g} s after touchdown "
                 f"(sim_dt = {self.sim_dt:g} s); its parameters: {self.params[i].to_dict()}. "
                 "A smaller sim_dt or less extreme parameters keep it finite."
             )
 
     def energies(self) -> np.ndarray:
-        """(N, 3): kinetic, gravitational and elastic energy now [J]."""
+        """(N, 3): kinetic, gravitational and elastic energy now [J] (columns ``kernel.Energy``)."""
         K.energy_batch(self.state, self.param_rows, self.tables.array, self.damping, self.sim_dt,
                        self._energy)
         return self._energy.copy()
@@ -156,6 +165,19 @@ class DropResult:
     acceleration: np.ndarray | None = None  # kinematic y_G'' over each recorded interval [m/s^2]
     ground_force: np.ndarray | None = None  # [N]
     energy_error: np.ndarray | None = None  # energy + dissipated - initial [J]
+
+
+class _Hist(Layout):
+    """The columns of a recorded time history (the arrays of DropResult)."""
+
+    TIME = auto()
+    Y = auto()
+    VY = auto()
+    PHI = auto()
+    VPHI = auto()
+    ACCELERATION = auto()
+    GROUND_FORCE = auto()
+    ENERGY_ERROR = auto()
 
 
 def _steps(duration_s: float, sim_dt: float) -> int:
@@ -191,19 +213,26 @@ def simulate_drop(
         raise ValueError(f"record_every = {record_every!r} is outside its valid range [1, inf)")
     record_every = int(record_every)
     n_rec = n_total // record_every
-    hist = np.empty((n_rec + 1, 8))
+    hist = np.empty((n_rec + 1, len(_Hist)))
     t0 = params.touchdown_time_s
+    total_dissipated = dissipated.py_func
 
     def sample(k: int) -> None:
         st = batch.state[0]
         e = batch.energies()[0].sum()
         a = batch.acc[0]
-        diss = a[K.A_W_HINGE] + a[K.A_W_GROUND] + a[K.A_W_FRICTION] + a[K.A_W_STOP] + a[K.A_W_RATCHET]
-        hist[k] = (t0 + a[K.A_T], st[0], st[1], st[2], st[3], a[K.A_ACC], a[K.A_FN],
-                   e + diss - batch.energy0[0])
+        h = hist[k]
+        h[_Hist.TIME] = t0 + a[Acc.T]
+        h[_Hist.Y] = st[State.Y]
+        h[_Hist.VY] = st[State.VY]
+        h[_Hist.PHI] = st[State.PHI]
+        h[_Hist.VPHI] = st[State.VPHI]
+        h[_Hist.ACCELERATION] = a[Acc.ACC]
+        h[_Hist.GROUND_FORCE] = a[Acc.FN]
+        h[_Hist.ENERGY_ERROR] = e + total_dissipated(a) - batch.energy0[0]
 
     sample(0)
-    hist[0, 5] = 0.0
+    hist[0, _Hist.ACCELERATION] = 0.0
     for k in range(1, n_rec + 1):
         batch.step(damping, engaged, record_every)
         sample(k)
@@ -214,14 +243,14 @@ def simulate_drop(
     return DropResult(
         params,
         batch.metrics(0),
-        time=hist[:, 0],
-        y=hist[:, 1],
-        vy=hist[:, 2],
-        phi=hist[:, 3],
-        vphi=hist[:, 4],
-        acceleration=hist[:, 5],
-        ground_force=hist[:, 6],
-        energy_error=hist[:, 7],
+        time=hist[:, _Hist.TIME],
+        y=hist[:, _Hist.Y],
+        vy=hist[:, _Hist.VY],
+        phi=hist[:, _Hist.PHI],
+        vphi=hist[:, _Hist.VPHI],
+        acceleration=hist[:, _Hist.ACCELERATION],
+        ground_force=hist[:, _Hist.GROUND_FORCE],
+        energy_error=hist[:, _Hist.ENERGY_ERROR],
     )
 
 

@@ -16,19 +16,20 @@ from gymnasium import spaces
 
 from ..params import SPRING_MODELS, LanderParams, ParamsCache
 from ..physics import kernel as K
+from ..physics import laws
 from ..physics.metrics import (
     BOOL_METRICS,
-    METRIC_NAMES as _METRIC_NAMES,
     metrics_from_acc,
 )
+from ..physics.metrics import METRIC_NAMES as _METRIC_NAMES
 from ..simulation import DEFAULT_SIM_DT, LanderBatch
 from . import _step as S
 from .domain import Domain, DomainSpec
 
 __all__ = [
+    "DEFAULT_CTRL_DT",
     "DEFAULT_C_MAX",
     "DEFAULT_C_MIN",
-    "DEFAULT_CTRL_DT",
     "DEFAULT_MAX_EPISODE_STEPS",
     "EnvConfig",
 ]
@@ -75,6 +76,9 @@ _FLOAT_INFO = tuple(METRIC_NAMES[k] for k in _FLOAT_METRIC_COLS) + (
 _BOOL_INFO = tuple(METRIC_NAMES[k] for k in _BOOL_METRIC_COLS) + ("settled", "is_success")
 _INFO_ROW = [(_FLOAT_INFO + _BOOL_INFO).index(key) for key in INFO_KEYS]  # key -> buffer row
 _INFO_ORDER = tuple(k for key in INFO_KEYS for k in (key, f"_{key}"))  # _add_info's order
+# the compiled laws' Python forms (the same IEEE arithmetic, without a compiled call)
+_penalty = S.penalty.py_func
+_kinetic_energy = laws.kinetic_energy.py_func
 
 
 def _number(name: str, value: Any, *, low: float = -math.inf, low_open: bool = False,
@@ -229,36 +233,37 @@ class EnvConfig:
 
     def _compute_row(self, p: LanderParams) -> np.ndarray:
         f = np.zeros(S.N_F)
-        f[S.F_CMIN] = self.c_min
-        f[S.F_CMAX] = self.c_max
-        f[S.F_CPASSIVE] = p.effective_hinge_damping
-        f[S.F_BEST] = p.best_possible_deceleration_m_s2
-        f[S.F_STROKE] = p.available_stroke_m
-        f[S.F_WPEAK] = self.weights["w_peak"]
-        f[S.F_WREB] = self.weights["w_rebound"]
-        f[S.F_WBOT] = self.weights["w_bottom"]
-        f[S.F_WCRASH] = self.weights["w_crash"]
-        f[S.F_NSUB] = self.n_substeps
-        f[S.F_SIMDT] = self.sim_dt
-        f[S.F_CTRLDT] = self.ctrl_dt
-        f[S.F_MODE] = self.mode_code
-        f[S.F_G] = p.gravity_m_s2
-        f[S.F_S] = p.leg_length_m
-        f[S.F_TH0] = p.rest_angle_rad
-        f[S.F_PHI_END] = p.stroke_angle_rad
+        f[S.EnvRow.CMIN] = self.c_min
+        f[S.EnvRow.CMAX] = self.c_max
+        f[S.EnvRow.CPASSIVE] = p.effective_hinge_damping
+        f[S.EnvRow.BEST] = p.best_possible_deceleration_m_s2
+        f[S.EnvRow.STROKE] = p.available_stroke_m
+        f[S.EnvRow.WPEAK] = self.weights["w_peak"]
+        f[S.EnvRow.WREB] = self.weights["w_rebound"]
+        f[S.EnvRow.WBOT] = self.weights["w_bottom"]
+        f[S.EnvRow.WCRASH] = self.weights["w_crash"]
+        f[S.EnvRow.NSUB] = self.n_substeps
+        f[S.EnvRow.SIMDT] = self.sim_dt
+        f[S.EnvRow.CTRLDT] = self.ctrl_dt
+        f[S.EnvRow.MODE] = self.mode_code
+        f[S.EnvRow.G] = p.gravity_m_s2
+        f[S.EnvRow.S] = p.leg_length_m
+        f[S.EnvRow.TH0] = p.rest_angle_rad
+        f[S.EnvRow.PHI_END] = p.stroke_angle_rad
         a = p.leg_com_distance_m
-        f[S.F_MT] = p.total_mass_per_leg_kg
-        f[S.F_MLA] = p.leg_mass_kg * a
-        f[S.F_J] = p.leg_mass_kg * a * a + p.leg_inertia_about_com_kgm2
-        ke0 = 0.5 * p.total_mass_per_leg_kg * p.touchdown_speed_m_s**2
-        f[S.F_KE_SETTLE] = self.settle_energy_fraction * ke0
-        f[S.F_CLEAR_SETTLE] = self.settle_clearance
-        f[S.F_STEPS_SETTLE] = self.settle_steps
-        f[S.F_MAX_STEPS] = self.max_episode_steps or 0
-        f[S.F_C_NOW] = self.c_min
+        f[S.EnvRow.MT] = p.total_mass_per_leg_kg
+        f[S.EnvRow.MLA] = p.leg_mass_kg * a
+        f[S.EnvRow.J] = p.leg_mass_kg * a * a + p.leg_inertia_about_com_kgm2
+        ke0 = _kinetic_energy(p.total_mass_per_leg_kg, f[S.EnvRow.MLA], f[S.EnvRow.J],
+                              math.cos(p.rest_angle_rad), -p.touchdown_speed_m_s, 0.0)
+        f[S.EnvRow.KE_SETTLE] = self.settle_energy_fraction * ke0
+        f[S.EnvRow.CLEAR_SETTLE] = self.settle_clearance
+        f[S.EnvRow.STEPS_SETTLE] = self.settle_steps
+        f[S.EnvRow.MAX_STEPS] = self.max_episode_steps or 0
+        f[S.EnvRow.C_NOW] = self.c_min
         if self.observe_params:
             for k, (name, scale) in enumerate(PARAM_OBS_SCALES):
-                f[S.F_XPARAM + k] = min(max(getattr(p, name) / scale, 0.0), S.OBS_BOUND)
+                f[S.EnvRow.XPARAM + k] = min(max(getattr(p, name) / scale, 0.0), S.OBS_BOUND)
         return f
 
     def add_noise(self, obs: np.ndarray, rng: np.random.Generator) -> None:
@@ -304,8 +309,8 @@ class EnvConfig:
     def _energies(batch: LanderBatch, f: np.ndarray, indices: Sequence[int]) -> np.ndarray:
         """Energy now (kinetic + potential + elastic) of landers ``indices``, one kernel call."""
         idx = np.asarray(indices, dtype=np.intp)
-        batch.damping[idx] = f[idx, S.F_CPASSIVE] + f[idx, S.F_C_NOW]
-        energy = np.zeros((idx.size, 3))
+        batch.damping[idx] = f[idx, S.EnvRow.CPASSIVE] + f[idx, S.EnvRow.C_NOW]
+        energy = np.zeros((idx.size, len(K.Energy)))
         K.energy_batch(batch.state[idx], batch.param_rows[idx], batch.tables.array,
                        batch.damping[idx], batch.sim_dt, energy)
         return energy.sum(axis=1)
@@ -318,7 +323,7 @@ class EnvConfig:
         info: dict[str, Any] = {name: getattr(m, name) for name in METRIC_NAMES}
         p = batch.params[i]
         info["rebound_over_stroke"] = m.rebound_height / p.available_stroke_m
-        info["settled"] = bool(row[S.F_SETTLED])
+        info["settled"] = bool(row[S.EnvRow.SETTLED])
         info["is_success"] = not (m.bottomed_out or m.crashed)
         info["episode_return"] = -self.weighted_metrics(info)
         return info
@@ -327,9 +332,8 @@ class EnvConfig:
         """w_peak peak_over_best + w_rebound rebound / stroke + w_bottom bottomed_out
         + w_crash crashed: minus the episode's return."""
         w = self.weights
-        return (
-            w["w_peak"] * float(info["peak_over_best"])
-            + w["w_rebound"] * float(info["rebound_over_stroke"])
-            + w["w_bottom"] * float(info["bottomed_out"])
-            + w["w_crash"] * float(info["crashed"])
-        )
+        return float(_penalty(
+            w["w_peak"], w["w_rebound"], w["w_bottom"], w["w_crash"],
+            float(info["peak_over_best"]), float(info["rebound_over_stroke"]),
+            float(info["bottomed_out"]), float(info["crashed"]),
+        ))

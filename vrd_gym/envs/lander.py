@@ -333,10 +333,10 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = np.empty(self._obs_dim, np.float32)
         reward = S.step_one(self._state, self._acc, self._prow, self._tables, self._f, action, obs)
         row = self._row
-        if row[S.F_STATUS] != 0.0:
+        if row[S.EnvRow.STATUS] != 0.0:
             self._raise_status()
-        terminated = row[S.F_TERM] != 0.0
-        truncated = row[S.F_TRUNC] != 0.0
+        terminated = row[S.EnvRow.TERM] != 0.0
+        truncated = row[S.EnvRow.TRUNC] != 0.0
         if self._noise is not None:
             self.config.add_noise(obs, self.np_random)
         if self.render_mode == "human":
@@ -400,8 +400,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         return np.ascontiguousarray(a.reshape(2))
 
     def _raise_status(self) -> None:
-        if self._row[S.F_STATUS] == 2.0:
-            self._row[S.F_STATUS] = 0.0
+        if self._row[S.EnvRow.STATUS] == 2.0:
+            self._row[S.EnvRow.STATUS] = 0.0
             raise ValueError("action must be finite (the damping and the ratchet commands)")
         self._batch.check_finite()
         raise SimulationError("the lander's state stopped being finite")
@@ -412,15 +412,15 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         acc = self._acc[0]
         row = self._row
         limit = self.config.max_episode_steps or 10_000
-        span = row[S.F_CMAX] - row[S.F_CMIN]
+        span = row[S.EnvRow.CMAX] - row[S.EnvRow.CMIN]
         return self._renderer.draw(
             self.params,
-            float(st[0]),
-            float(st[2]),
-            ground_force=float(acc[K.A_FN]),
-            peak_ground_force=max(float(acc[K.A_PEAK_FN]), 0.0),
-            damping_fraction=float((row[S.F_C_NOW] - row[S.F_CMIN]) / span),
-            ratchet=bool(row[S.F_RATCHET_NOW]),
-            time_fraction=float(acc[K.A_T] / (limit * self.config.ctrl_dt)),
+            float(st[K.State.Y]),
+            float(st[K.State.PHI]),
+            ground_force=float(acc[K.Acc.FN]),
+            peak_ground_force=max(float(acc[K.Acc.PEAK_FN]), 0.0),
+            damping_fraction=float((row[S.EnvRow.C_NOW] - row[S.EnvRow.CMIN]) / span),
+            ratchet=bool(row[S.EnvRow.RATCHET_NOW]),
+            time_fraction=float(acc[K.Acc.T] / (limit * self.config.ctrl_dt)),
             view_height_m=self._view_height,
         )

@@ -319,13 +319,13 @@ class VRDLanderVectorEnv(VectorEnv):
         limit = self.config.max_episode_steps or 10_000
         return self._renderer.draw(
             self.params[i],
-            float(st[0]),
-            float(st[2]),
-            ground_force=float(acc[K.A_FN]),
-            peak_ground_force=max(float(acc[K.A_PEAK_FN]), 0.0),
-            damping_fraction=float((row[S.F_C_NOW] - row[S.F_CMIN])
-                                   / (row[S.F_CMAX] - row[S.F_CMIN])),
-            ratchet=bool(row[S.F_RATCHET_NOW]),
-            time_fraction=float(acc[K.A_T] / (limit * self.config.ctrl_dt)),
+            float(st[K.State.Y]),
+            float(st[K.State.PHI]),
+            ground_force=float(acc[K.Acc.FN]),
+            peak_ground_force=max(float(acc[K.Acc.PEAK_FN]), 0.0),
+            damping_fraction=float((row[S.EnvRow.C_NOW] - row[S.EnvRow.CMIN])
+                                   / (row[S.EnvRow.CMAX] - row[S.EnvRow.CMIN])),
+            ratchet=bool(row[S.EnvRow.RATCHET_NOW]),
+            time_fraction=float(acc[K.Acc.T] / (limit * self.config.ctrl_dt)),
             view_height_m=float(self._view_height[i]),
         )

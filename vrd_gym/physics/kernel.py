@@ -8,6 +8,8 @@ The equations of motion (Lagrange)::
     [ m_l a cos(th)  J             ] [ phi'' ] = [ -m_l g a cos(th) - M_k - M_stop - c varphi' + tau_foot ]
 
 with ``M_t = m/3 + m_l``, ``J = m_l a^2 + I_Q``, ``tau_foot = s (F_n cos th - F_t sin th)``.
+The constitutive laws (spring, drum, ground, end stop, friction, energies) are those of
+:mod:`vrd_gym.physics.laws`.
 
 The integrator is semi-implicit (symplectic) Euler: velocities are advanced with the forces of
 the current state, positions with the new velocities. Started with a half kick, this is the
@@ -15,19 +17,27 @@ leapfrog (Stormer-Verlet) scheme with the velocity stored at half steps, second 
 smooth conservative part. Coulomb friction is applied implicitly within the step (closed form,
 so it never chatters), and the ratchet is an impulsive one-way constraint ``varphi' >= 0``.
 
-The state lives in arrays of shape (N, 4) and every lander carries its own parameter row, so
-the same code serves one lander and a batch of any size. :func:`run_block` integrates up to
-``BLOCK`` landers at once: it copies them into a structure-of-arrays scratch block and runs each
-substep as a branch-free loop over the landers, which the compiler vectorises (SIMD); a single
-lander runs the same loop with a block of one.
+The state lives in arrays of shape (N, 4) (columns :class:`State`) and every lander carries its
+own parameter row (:class:`Par`) and accumulator row (:class:`Acc`), so the same code serves one
+lander and a batch of any size. :func:`run_block` integrates up to ``BLOCK`` landers at once: it
+copies them into a structure-of-arrays scratch block and runs each substep as a branch-free loop
+over the landers, which the compiler vectorises (SIMD); a single lander runs the same loop with a
+block of one.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
+from enum import auto
+from typing import Any
 
 import numba as nb
 import numpy as np
+
+from . import laws, layout
+from .jit import INLINE, JIT, cached_njit
+from .layout import Layout, legacy_names
 
 __all__ = [
     "ACC",
@@ -36,318 +46,244 @@ __all__ = [
     "N_PARAMS",
     "PAR",
     "SPRING_CODES",
+    "Acc",
+    "Energy",
+    "Par",
+    "State",
     "energy_batch",
     "run_block",
     "step_batch",
 ]
 
-# ---------------------------------------------------------------- parameter row layout --
-P_MC = 0  # m/3, chassis mass per leg [kg]
-P_ML = 1  # m_l [kg]
-P_A = 2  # hinge to leg CoM [m]
-P_JQ = 3  # leg inertia about its CoM [kg m^2]
-P_S = 4  # leg length s [m]
-P_TH0 = 5  # rest angle theta_0 [rad]
-P_PHI_END = 6  # full-stroke deflection Delta beta [rad]
-P_KGD = 7  # ground stiffness [N/m]
-P_CGD = 8  # ground damping [N s/m]
-P_MU = 9  # Coulomb friction coefficient
-P_VTOL = 10  # friction velocity tolerance [m/s]
-P_G = 11  # gravity [m/s^2]
-P_SPRING = 12  # spring model code
-P_M0 = 13  # preload torque M_0 [N m]
-P_K = 14  # spring rate [N m/rad]
-P_F = 15  # preload sharpness f [1/rad]
-P_KEND = 16  # end-stop stiffness [N m/rad]
-P_CEND = 17  # end-stop damping [N m s/rad]
-P_TABLE = 18  # row of the drum-torque table
-P_TABLE_DPHI = 19  # its node spacing [rad]
-N_PARAMS = 20
+_cached = cached_njit(laws, layout)  # the laws are inlined: a change of them recompiles
 
-PAR = {
-    name[2:].lower(): value
-    for name, value in dict(globals()).items()
-    if name.startswith("P_") and isinstance(value, int)
-}
+
+class Par(Layout):
+    """The parameter row of a lander (built by :func:`vrd_gym.physics.model.pack_params`)."""
+
+    MC = auto()  # m/3, chassis mass per leg [kg]
+    ML = auto()  # m_l [kg]
+    A = auto()  # hinge to leg CoM [m]
+    JQ = auto()  # leg inertia about its CoM [kg m^2]
+    S = auto()  # leg length s [m]
+    TH0 = auto()  # rest angle theta_0 [rad]
+    PHI_END = auto()  # full-stroke deflection Delta beta [rad]
+    KGD = auto()  # ground stiffness [N/m]
+    CGD = auto()  # ground damping [N s/m]
+    MU = auto()  # Coulomb friction coefficient
+    VTOL = auto()  # friction velocity tolerance [m/s]
+    G = auto()  # gravity [m/s^2]
+    SPRING = auto()  # spring model code (SPRING_CODES)
+    M0 = auto()  # preload torque M_0 [N m]
+    K = auto()  # spring rate [N m/rad]
+    F = auto()  # preload sharpness f [1/rad]
+    KEND = auto()  # end-stop stiffness [N m/rad]
+    CEND = auto()  # end-stop damping [N m s/rad]
+    TABLE = auto()  # row of the drum-torque table
+    TABLE_DPHI = auto()  # its node spacing [rad]
+
+
+class Acc(Layout):
+    """The accumulator row of a lander: time, running metrics and energy ledger."""
+
+    T = auto()  # time since touchdown [s]
+    PEAK_DEC = auto()  # max kinematic y_G'' over the run [m/s^2]
+    PEAK_DEC_STROKE = auto()  # max y_G'' from touchdown to the inversion point
+    PEAK_SF = auto()  # max specific force y_G'' + g (the payload accelerometer)
+    INVERTED = auto()  # 1 once the chassis has stopped moving down
+    T_INV = auto()  # time of the inversion point since touchdown
+    Y_INV = auto()  # y_S: chassis height at the inversion point
+    ED = auto()  # E_d of Eq 28 up to the inversion point [J]
+    W_HINGE = auto()  # energy dissipated by the hinge damper [J]
+    W_GROUND = auto()  # by the ground damper (and the no-pull clamp)
+    W_FRICTION = auto()  # by Coulomb friction
+    W_STOP = auto()  # by the end-stop damping
+    W_RATCHET = auto()  # by ratchet impulses
+    PHI_MAX = auto()  # max leg deflection
+    BOTTOMED = auto()  # 1 once the leg has passed its full stroke
+    Y_MAX_POST = auto()  # max chassis height after the inversion point
+    CRASHED = auto()  # 1 once the chassis (hinge) reached the ground
+    ACC = auto()  # y_G'' over the last substep
+    FN = auto()  # ground normal force in the last substep [N]
+    NONFINITE = auto()  # 1 if the state stopped being finite (then frozen)
+    Y_MIN = auto()  # min chassis height
+    PEAK_FN = auto()  # max ground normal force [N]
+    T_BOTTOM = auto()  # time of the first bottom-out (since touchdown), -1 if none
+    LIFTOFF = auto()  # 1 once the foot has left the ground after the inversion
+    COS_TH = auto()  # cos of the leg angle theta at the end of the last call
+    SIN_TH = auto()  # sin of it
+
+
+class State(Layout):
+    """The state row of a lander."""
+
+    Y = auto()  # hinge (chassis) height y [m]
+    VY = auto()  # y' [m/s] (the integrator stores it at half steps)
+    PHI = auto()  # leg deflection varphi [rad]
+    VPHI = auto()  # varphi' [rad/s]
+
+
+class Energy(Layout):
+    """The columns of :func:`energy_batch`'s output [J]."""
+
+    KINETIC = auto()
+    GRAVITY = auto()  # gravitational potential
+    ELASTIC = auto()  # spring + end stop + ground
+
+
+N_PARAMS = len(Par)
+N_ACC = len(Acc)
+#: parameter name (lower case) -> column, and the same for the accumulators
+PAR = {m.name.lower(): int(m) for m in Par}
+ACC = {m.name.lower(): int(m) for m in Acc}
 
 SPRING_CODES = {
-    "vrd": 0,
-    "vrd-eq27": 1,
-    "linear": 2,
-    "preloaded": 3,
-    "preloaded-zero-stiffness": 3,  # Eq 26 with k = 0
+    "vrd": laws.SPRING_VRD,
+    "vrd-eq27": laws.SPRING_VRD_EQ27,
+    "linear": laws.SPRING_LINEAR,
+    "preloaded": laws.SPRING_PRELOADED,
+    "preloaded-zero-stiffness": laws.SPRING_PRELOADED,  # Eq 26 with k = 0
 }
 
-# ------------------------------------------------------------- accumulator row layout --
-A_T = 0  # time since touchdown [s]
-A_PEAK_DEC = 1  # max kinematic y_G'' over the run [m/s^2]
-A_PEAK_DEC_STROKE = 2  # max y_G'' from touchdown to the inversion point
-A_PEAK_SF = 3  # max specific force y_G'' + g (the payload accelerometer)
-A_INVERTED = 4  # 1 once the chassis has stopped moving down
-A_T_INV = 5  # time of the inversion point since touchdown
-A_Y_INV = 6  # y_S: chassis height at the inversion point
-A_ED = 7  # E_d of Eq 28 up to the inversion point [J]
-A_W_HINGE = 8  # energy dissipated by the hinge damper [J]
-A_W_GROUND = 9  # by the ground damper (and the no-pull clamp)
-A_W_FRICTION = 10  # by Coulomb friction
-A_W_STOP = 11  # by the end-stop damping
-A_W_RATCHET = 12  # by ratchet impulses
-A_PHI_MAX = 13  # max leg deflection
-A_BOTTOMED = 14  # 1 once the leg has passed its full stroke
-A_Y_MAX_POST = 15  # max chassis height after the inversion point
-A_CRASHED = 16  # 1 once the chassis (hinge) reached the ground
-A_ACC = 17  # y_G'' over the last substep
-A_FN = 18  # ground normal force in the last substep [N]
-A_NONFINITE = 19  # 1 if the state stopped being finite (the lander is then frozen)
-A_Y_MIN = 20  # min chassis height
-A_PEAK_FN = 21  # max ground normal force [N]
-A_T_BOTTOM = 22  # time of the first bottom-out (since touchdown), -1 if none
-A_LIFTOFF = 23  # 1 once the foot has left the ground after the inversion point
-A_COS_TH = 24  # cos of the leg angle theta at the end of the last call (for its consumers)
-A_SIN_TH = 25  # sin of it
-N_ACC = 26
-
-ACC = {
-    name[2:].lower(): value
-    for name, value in dict(globals()).items()
-    if name.startswith("A_") and isinstance(value, int)
+_LEGACY: dict[str, Any] = {
+    **legacy_names("P_", Par), **legacy_names("A_", Acc),
+    # the laws' former private names here (now public in .laws, same signatures)
+    "_atan": laws.atan, "_cos_sin": laws.cos_sin, "_cos_sin_scalar": laws.cos_sin_any,
+    "_spring_law": laws.spring_select, "_T3P8": laws._T3P8, "_TWO_OVER_PI": laws.TWO_OVER_PI,
+    "SINCOS_MAX_ARG": laws.SINCOS_MAX_ARG,
 }
 
-_TWO_OVER_PI = 2.0 / math.pi
 
-_jit = dict(nogil=True, cache=True, error_model="numpy")
-
-
-# Cephes' atan (S. L. Moshier), within 1 ulp of libm's over the whole real line, written
-# branch-free so that it vectorises; every spring law of this module uses it.
-_T3P8 = 2.41421356237309504880  # tan(3 pi / 8)
-_MOREBITS = 6.123233995736765886130e-17  # pi/2 - float(pi/2)
-_AP0, _AP1, _AP2, _AP3, _AP4 = (
-    -8.750608600031904122785e-01, -1.615753718733365076637e1, -7.500855792314704667340e1,
-    -1.228866684490136173410e2, -6.485021904942025371773e1,
-)
-_AQ0, _AQ1, _AQ2, _AQ3, _AQ4 = (
-    2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
-    4.853903996359136964868e2, 1.945506571482613964425e2,
-)
+def __getattr__(name: str) -> Any:
+    """The names this module no longer defines (``A_T`` is now ``Acc.T``, ``_atan`` is
+    ``laws.atan``), for code not yet moved to the new ones."""
+    try:
+        return _LEGACY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
 
 
-@nb.njit(inline="always", **_jit)
-def _atan(x):
-    """arctan(x), branch-free (Cephes' range reduction and rational approximation)."""
-    ax = abs(x)
-    big = ax > _T3P8
-    mid = ax > 0.66
-    # reduced argument: -1/x beyond tan(3 pi/8), (x - 1)/(x + 1) beyond 0.66, else x
-    num = -1.0 if big else (ax - 1.0 if mid else ax)
-    den = ax if big else (ax + 1.0 if mid else 1.0)
-    xr = num / den
-    y0 = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
-    more = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
-    z = xr * xr
-    pz = (((_AP0 * z + _AP1) * z + _AP2) * z + _AP3) * z + _AP4
-    qz = ((((z + _AQ0) * z + _AQ1) * z + _AQ2) * z + _AQ3) * z + _AQ4
-    r = y0 + ((xr * (z * pz / qz) + xr) + more)
-    return -r if x < 0.0 else r
-
-
-# Cephes' sin and cos (S. L. Moshier), within 1 ulp of 1 of libm's for |x| < 1e9, written
-# branch-free so that a block of landers gets its (cos, sin) in SIMD.
-_SIN0, _SIN1, _SIN2, _SIN3, _SIN4, _SIN5 = (
-    1.58962301576546568060e-10, -2.50507477628578072866e-8, 2.75573136213857245213e-6,
-    -1.98412698295895385996e-4, 8.33333333332211858878e-3, -1.66666666666666307295e-1,
-)
-_COS0, _COS1, _COS2, _COS3, _COS4, _COS5 = (
-    -1.13585365213876817300e-11, 2.08757008419747316778e-9, -2.75573141792967388112e-7,
-    2.48015872888517045348e-5, -1.38888888888730564116e-3, 4.16666666666665929218e-2,
-)
-_DP1, _DP2, _DP3 = 7.85398125648498535156e-1, 3.77489470793079817668e-8, 2.69515142907905952645e-15
-#: beyond this |x| the reduction loses digits: callers use libm's cos and sin instead
-SINCOS_MAX_ARG = 1e9
-
-
-@nb.njit(inline="always", **_jit)
-def _cos_sin(x):
-    """(cos x, sin x) for |x| <= SINCOS_MAX_ARG, branch-free (Cephes' octant reduction)."""
-    ax = abs(x)
-    octant = np.floor(ax * (4.0 / math.pi))
-    j = int(octant)
-    odd = j & 1
-    j = (j + odd) & 7  # even: 0, 2, 4 or 6
-    octant = octant + odd
-    z = ((ax - octant * _DP1) - octant * _DP2) - octant * _DP3  # |z| <= pi/4, extended precision
-    zz = z * z
-    ps = z + z * (zz * (((((_SIN0 * zz + _SIN1) * zz + _SIN2) * zz + _SIN3) * zz + _SIN4) * zz
-                        + _SIN5))
-    pc = 1.0 - 0.5 * zz + zz * zz * (((((_COS0 * zz + _COS1) * zz + _COS2) * zz + _COS3) * zz
-                                      + _COS4) * zz + _COS5)
-    swap = j == 2 or j == 6
-    sin_x = pc if swap else ps
-    cos_x = ps if swap else pc
-    sin_x = -sin_x if (j > 3) != (x < 0.0) else sin_x
-    cos_x = -cos_x if j == 2 or j == 4 else cos_x
-    return cos_x, sin_x
-
-
-@nb.njit(inline="always", **_jit)
-def _cos_sin_scalar(x):
-    """(cos x, sin x) for any x: :func:`_cos_sin` where it is accurate, libm's beyond."""
-    if abs(x) <= SINCOS_MAX_ARG:
-        return _cos_sin(x)
-    return math.cos(x), math.sin(x)
-
-
-@nb.njit(inline="always", **_jit)
-def _arctan_torque(phi, m0, f):
-    """(2/pi) M_0 arctan(f phi) of Eqs 26-27."""
-    return _TWO_OVER_PI * m0 * _atan(f * phi)
-
-
-@nb.njit(**_jit)
-def _arctan_preload(phi, m0, f):
-    """(2/pi) M_0 arctan(f phi) of Eqs 26-27 and its integral from 0 (the potential)."""
-    fp = f * phi
-    at = _atan(fp)
-    torque = _TWO_OVER_PI * m0 * at
-    pot = _TWO_OVER_PI * m0 * (phi * at - math.log1p(fp * fp) / (2.0 * f))
-    return torque, pot
-
-
-@nb.njit(inline="always", **_jit)
-def _drum_excess(phi, p, tables):
-    """The synthesised drum's torque above its preload M_0 at deflection phi > 0, and its integral.
-
-    The same arithmetic as the kernel's inlined lookup, so both give identical torques.
-    """
-    row = int(p[P_TABLE])
-    h = p[P_TABLE_DPHI]
-    m0 = p[P_M0]
+# --------------------------------------------------------------------- the spring law --
+@nb.njit(**INLINE)
+def _drum_table(p, tables):
+    """(the tables flattened, the first index of lander row ``p``'s drum, nodes per table)."""
     n = tables.shape[2]
-    x = phi * (1.0 / h)
-    i = int(x)
-    if i >= n - 1:  # beyond the stroke the drum holds its end torque (the end stop acts)
-        last = tables[row, 0, n - 1] - m0
-        return last, tables[row, 1, n - 1] + last * (phi - (n - 1) * h)
-    w = x - i
-    d0 = tables[row, 0, i]
-    slope = tables[row, 0, i + 1] - d0
-    dh = w * h
-    return d0 - m0 + slope * w, tables[row, 1, i] + (d0 - m0) * dh + 0.5 * slope * w * dh
+    return tables.ravel(), int(p[Par.TABLE]) * 2 * n, n
 
 
-@nb.njit(inline="always", **_jit)
-def _spring_law(code, phi, linear, preload, drum):
-    """M_k(varphi) of spring model ``code`` from its parts: ``linear`` k varphi, ``preload``
-    (2/pi) M_0 atan(f varphi) and ``drum`` the synthesised drum's torque above M_0 (read only by
-    the drum, for varphi > 0). Selects only, so that the kernel's block loop vectorises."""
-    # (A) Eq 25, and Eq 27 below rest; (B)/(C) Eq 26 and (D) Eq 27; (D) the synthesised drum:
-    # the preload engages as in Eq 26, then the drum's own torque (one expression: selects)
-    only_linear = (code == 2.0) | ((code == 1.0) & (phi < 0.0))
-    with_drum = preload + drum if phi > 0.0 else preload
-    return linear if only_linear else (preload + linear if code != 0.0 else with_drum)
-
-
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def spring_torque_only(phi, p, tables):
     """Restoring torque M_k(varphi) of the spring model (positive opposes compression)."""
-    code = p[P_SPRING]
-    drum = _drum_excess(phi, p, tables)[0] if code == 0.0 and phi > 0.0 else 0.0
-    return _spring_law(code, phi, p[P_K] * phi, _arctan_torque(phi, p[P_M0], p[P_F]), drum)
+    flat, base, n = _drum_table(p, tables)
+    m0 = p[Par.M0]
+    drum = laws.drum_excess(phi * (1.0 / p[Par.TABLE_DPHI]), flat, base, n, m0,
+                            flat[base + n - 1] - m0)
+    return laws.spring_select(p[Par.SPRING], phi, p[Par.K] * phi,
+                              laws.preload_torque(phi, laws.preload_amplitude(m0), p[Par.F]),
+                              drum)
 
 
-@nb.njit(**_jit)
+@_cached
 def spring_torque(phi, p, tables):
     """Restoring torque M_k(varphi) of the spring model and its potential V_k(varphi)."""
-    code = int(p[P_SPRING])
-    k = p[P_K]
-    if code == 2:
-        return k * phi, 0.5 * k * phi * phi
-    if code == 3:
-        t, v = _arctan_preload(phi, p[P_M0], p[P_F])
-        return t + k * phi, v + 0.5 * k * phi * phi
-    if code == 1:
-        if phi < 0.0:
-            return k * phi, 0.5 * k * phi * phi
-        t, v = _arctan_preload(phi, p[P_M0], p[P_F])
-        return t + k * phi, v + 0.5 * k * phi * phi
-    t, v = _arctan_preload(phi, p[P_M0], p[P_F])
-    if phi <= 0.0:
-        return t, v
-    d, dv = _drum_excess(phi, p, tables)
-    return t + d, v + dv
+    code = p[Par.SPRING]
+    k = p[Par.K]
+    m0 = p[Par.M0]
+    amplitude = laws.preload_amplitude(m0)
+    drum = 0.0
+    drum_potential = 0.0
+    if code == laws.SPRING_VRD and phi > 0.0:  # (only the drum reads its table)
+        flat, base, n = _drum_table(p, tables)
+        h = p[Par.TABLE_DPHI]
+        x = phi * (1.0 / h)
+        drum = laws.drum_excess(x, flat, base, n, m0, flat[base + n - 1] - m0)
+        drum_potential = laws.drum_excess_integral(phi, x, h, flat, base, n, m0)
+    torque = laws.spring_select(code, phi, k * phi,
+                                laws.preload_torque(phi, amplitude, p[Par.F]), drum)
+    potential = laws.spring_select(code, phi, 0.5 * k * phi * phi,
+                                   laws.preload_potential(phi, amplitude, p[Par.F]),
+                                   drum_potential)
+    return torque, potential
 
 
-@nb.njit(inline="always", **_jit)
-def _forces_scalar(y, vy, phi, vphi, cth, sth, c_hinge, mk, mla, mlga, mtg, s, mt, m22, kgd, cgd,
-                   phi_end, kend, cend):
-    """Mass matrix, the generalised forces without damping, and the damping matrix.
+# ---------------------------------------------------------------------------- forces --
+#: The generalised forces of the one-third lander at one state (see :func:`generalised_forces`).
+Forces = namedtuple("Forces", [
+    "m11", "m12", "m22",  # mass matrix [kg, kg m, kg m^2]
+    "qy", "qphi",  # generalised forces without damping [N, N m]
+    "c11", "c12", "c22",  # damping matrix C (generalised force -C q')
+    "fk", "cg",  # the ground's elastic force [N] and its damping in force [N s/m]
+    "ks", "cs",  # the end stop's elastic torque [N m] and its damping in force [N m s/rad]
+    "yp",  # foot height [m]
+    "over",  # deflection beyond the full stroke [rad]
+    "jy",  # y_P' = y' + jy varphi' [m]
+])
+
+
+@nb.njit(**INLINE)
+def generalised_forces(y, vy, phi, vphi, cth, sth, c_hinge, mk, mla, mlga, mtg, s, mt, m22, kgd,
+                       cgd, phi_end, kend, cend):
+    """Mass matrix, the generalised forces without damping and the damping matrix (:data:`Forces`).
 
     Scalars only (no arrays) and no branches (selects only), so that the block loop that
     inlines it carries no reference counting and vectorises. ``mk`` is the spring torque at
-    ``phi``; ``mla = m_l a``, ``mlga = m_l g a``, ``mtg = M_t g``. Damping is returned as a
-    matrix C (generalised force -C q') so that the step can treat it implicitly: a large hinge
-    damping on the light leg would otherwise limit the step.
+    ``phi``; ``mla = m_l a``, ``mlga = m_l g a``, ``mtg = M_t g``, ``m22 = J``. Damping is
+    returned as a matrix C (generalised force -C q') so that the step can treat it implicitly:
+    a large hinge damping on the light leg would otherwise limit the step.
     """
-    m12 = mla * cth
-    # ground at the foot: spring-damper that pushes but never pulls (Eq 24, interpreted); when
-    # the damper would pull, the foot leaves faster than the ground recovers and no force acts
-    yp = y + s * sth
+    yp = y + s * sth  # foot height
     jy = s * cth  # y_P' = y' + jy varphi'
-    fk_free = -kgd * yp
-    contact = yp < 0.0 and fk_free - cgd * (vy + jy * vphi) > 0.0
-    fk = fk_free if contact else 0.0
-    cg = cgd if contact else 0.0
-    # end stop beyond the full stroke: stiff spring-damper, pushes only
+    fk, cg = laws.ground_contact(yp, vy + jy * vphi, kgd, cgd)
     over = phi - phi_end
-    ks_free = kend * over
-    stop = over > 0.0 and ks_free + cend * vphi > 0.0
-    ks = ks_free if stop else 0.0
-    cs = cend if stop else 0.0
-    qy = -mtg + fk + mla * sth * vphi * vphi
-    qphi = -mlga * cth - mk - ks + jy * fk
-    c11 = cg
-    c12 = cg * jy
-    c22 = c_hinge + cs + cg * jy * jy
-    return mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy
-
-
-@nb.njit(inline="always", **_jit)
-def _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables):
-    ml = p[P_ML]
-    a = p[P_A]
-    mt = p[P_MC] + ml
-    return _forces_scalar(
-        y, vy, phi, vphi, cth, sth, c_hinge, spring_torque_only(phi, p, tables), ml * a,
-        ml * p[P_G] * a, mt * p[P_G], p[P_S], mt, ml * a * a + p[P_JQ], p[P_KGD], p[P_CGD],
-        p[P_PHI_END], p[P_KEND], p[P_CEND],
+    ks, cs = laws.end_stop(over, vphi, kend, cend)
+    c11, c12, c22 = laws.damping_matrix(c_hinge, cs, cg, jy)
+    return Forces(
+        m11=mt, m12=mla * cth, m22=m22,
+        qy=-mtg + fk + mla * sth * vphi * vphi,
+        qphi=-mlga * cth - mk - ks + jy * fk,
+        c11=c11, c12=c12, c22=c22, fk=fk, cg=cg, ks=ks, cs=cs, yp=yp, over=over, jy=jy,
     )
 
 
-@nb.njit(**_jit)
-def _forces(y, vy, phi, vphi, c_hinge, p, tables):
-    th = p[P_TH0] + phi
+@nb.njit(**INLINE)
+def _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables):
+    ml = p[Par.ML]
+    a = p[Par.A]
+    mt = p[Par.MC] + ml
+    return generalised_forces(
+        y, vy, phi, vphi, cth, sth, c_hinge, spring_torque_only(phi, p, tables), ml * a,
+        ml * p[Par.G] * a, mt * p[Par.G], p[Par.S], mt, ml * a * a + p[Par.JQ], p[Par.KGD],
+        p[Par.CGD], p[Par.PHI_END], p[Par.KEND], p[Par.CEND],
+    )
+
+
+@_cached
+def forces(y, vy, phi, vphi, c_hinge, p, tables):
+    """(:data:`Forces` at the state, cos theta, sin theta) of the lander with parameter row ``p``
+    and hinge damping ``c_hinge`` [N m s/rad] (libm's cos and sin: for references)."""
+    th = p[Par.TH0] + phi
     cth = math.cos(th)
     sth = math.sin(th)
-    r = _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables)
-    return r + (sth, cth)
+    return _forces_trig(y, vy, phi, vphi, cth, sth, c_hinge, p, tables), cth, sth
 
 
-@nb.njit(**_jit)
+#: Instantaneous accelerations of the continuous model (see :func:`accelerations_batch`).
+Accelerations = namedtuple("Accelerations", ["ay", "aphi", "fn"])  # [m/s^2, rad/s^2, N]
+
+
+@nb.njit(**JIT)
 def _accelerations(y, vy, phi, vphi, c_hinge, p, tables):
     """Instantaneous accelerations and ground normal force of the continuous model (no friction)."""
-    th = p[P_TH0] + phi
-    cth = math.cos(th)
-    sth = math.sin(th)
-    mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy = _forces_trig(
-        y, vy, phi, vphi, cth, sth, c_hinge, p, tables
+    th = p[Par.TH0] + phi
+    fr = _forces_trig(y, vy, phi, vphi, math.cos(th), math.sin(th), c_hinge, p, tables)
+    qy = fr.qy - (fr.c11 * vy + fr.c12 * vphi)
+    qphi = fr.qphi - (fr.c12 * vy + fr.c22 * vphi)
+    det = fr.m11 * fr.m22 - fr.m12 * fr.m12
+    return Accelerations(
+        ay=(fr.m22 * qy - fr.m12 * qphi) / det,
+        aphi=(fr.m11 * qphi - fr.m12 * qy) / det,
+        fn=laws.ground_normal_force(fr.fk, fr.cg, vy + fr.jy * vphi),
     )
-    qy -= c11 * vy + c12 * vphi
-    qphi -= c12 * vy + c22 * vphi
-    det = mt * m22 - m12 * m12
-    ay = (m22 * qy - m12 * qphi) / det
-    aphi = (mt * qphi - m12 * qy) / det
-    fn = fk - cg * (vy + jy * vphi)
-    return ay, aphi, fn
 
 
 # ------------------------------------------------------------------ the SIMD block loop --
@@ -358,58 +294,139 @@ def _accelerations(y, vy, phi, vphi, c_hinge, p, tables):
 #: lets the compiler prove the loop free of dependences between landers.
 BLOCK = 32
 
-# running quantities (read and written every substep)
-_Y, _VY, _PHI, _VPHI, _CTH, _STH, _T = 0, 1, 2, 3, 4, 5, 6
-_PEAK, _PEAK_STROKE, _PEAK_FN, _INV, _ED = 7, 8, 9, 10, 11
-_W_HINGE, _W_GROUND, _W_FRIC, _W_STOP, _W_RATCHET = 12, 13, 14, 15, 16
-_PHI_MAX, _Y_MAX_POST, _Y_MIN, _LIFTOFF, _ACC, _FN = 17, 18, 19, 20, 21, 22
-_T_INV, _Y_INV, _BOTTOMED, _T_BOTTOM, _CRASHED = 23, 24, 25, 26, 27
-_DRUM = 28  # the drum's torque above its preload at this substep's varphi (table lookup)
-_BIG_TURN = 29  # 1 where (cos, sin) need libm: a turn too large for the rotation series
-# per-lander constants (read only)
-_S, _KGD, _KEND, _MU, _VTOL, _PHI_END, _TH0 = 30, 31, 32, 33, 34, 35, 36
-_MLA, _MLGA, _MTG, _MT, _M22, _CGD, _CEND = 37, 38, 39, 40, 41, 42, 43
-_CODE, _PRE, _K, _F, _ROW0, _INV_H, _END_EXCESS, _M0 = 44, 45, 46, 47, 48, 49, 50, 51
-_C_HINGE, _RATCHET, _INV_MT = 52, 53, 54
-_MK = 55  # the spring torque M_k at this substep's varphi
-_VY1, _VPHI1, _FT, _CG, _FK, _KS, _CS = 56, 57, 58, 59, 60, 61, 62  # mid-step values
-_N_ROWS = 63
+
+class _Row(Layout):
+    """The rows of the scratch block (one column per lander). Rows named as an :class:`Acc`
+    column carry that accumulator through the call."""
+
+    # running quantities (read and written every substep)
+    Y = auto()
+    VY = auto()
+    PHI = auto()
+    VPHI = auto()
+    COS_TH = auto()
+    SIN_TH = auto()
+    T = auto()
+    PEAK_DEC = auto()
+    PEAK_DEC_STROKE = auto()
+    PEAK_FN = auto()
+    INVERTED = auto()
+    ED = auto()
+    W_HINGE = auto()
+    W_GROUND = auto()
+    W_FRICTION = auto()
+    W_STOP = auto()
+    W_RATCHET = auto()
+    PHI_MAX = auto()
+    Y_MAX_POST = auto()
+    Y_MIN = auto()
+    LIFTOFF = auto()
+    ACC = auto()
+    FN = auto()
+    T_INV = auto()
+    Y_INV = auto()
+    BOTTOMED = auto()
+    T_BOTTOM = auto()
+    CRASHED = auto()
+    DRUM = auto()  # the drum's torque above its preload at this substep's varphi
+    BIG_TURN = auto()  # 1 where (cos, sin) need libm: a turn too large for the series
+    # per-lander constants (read only)
+    S = auto()
+    KGD = auto()
+    KEND = auto()
+    MU = auto()
+    VTOL = auto()
+    PHI_END = auto()
+    TH0 = auto()
+    MLA = auto()  # m_l a
+    MLGA = auto()  # m_l g a
+    MTG = auto()  # M_t g
+    MT = auto()  # M_t
+    M22 = auto()  # J
+    CGD = auto()
+    CEND = auto()
+    CODE = auto()  # spring model code
+    PRE = auto()  # (2/pi) M_0
+    K = auto()
+    F = auto()
+    ROW0 = auto()  # first index of the lander's drum table in the flat tables
+    INV_H = auto()  # 1 / the table's node spacing [1/rad]
+    END_EXCESS = auto()  # the drum's torque above M_0 at the end of the stroke
+    M0 = auto()
+    C_HINGE = auto()
+    RATCHET = auto()
+    INV_MT = auto()  # 1 / M_t
+    MK = auto()  # the spring torque M_k at this substep's varphi
+    # the hand-off between the two halves of a substep (_MidStep)
+    VY1 = auto()
+    VPHI1 = auto()
+    FT = auto()
+    CG = auto()
+    FK = auto()
+    KS = auto()
+    CS = auto()
 
 
-@nb.njit(inline="always", **_jit)
-def _lander_now(sc, j):
-    """Lander ``j``'s state at the start of the substep from the scratch block: y, y', varphi,
-    varphi', cos and sin of theta, t, the leg length and whether it has inverted."""
-    return (sc[_Y, j], sc[_VY, j], sc[_PHI, j], sc[_VPHI, j], sc[_CTH, j], sc[_STH, j],
-            sc[_T, j], sc[_S, j], sc[_INV, j] != 0.0)
+_N_ROWS = len(_Row)
+#: (accumulator column, scratch row) of the accumulators a call reads in and writes back
+_CARRIED = tuple(
+    (int(Acc[r.name]), int(r)) for r in _Row
+    if r.name in Acc.__members__ and r not in (_Row.COS_TH, _Row.SIN_TH)
+)
+#: ... and of those it only writes back (the call computes them from the state)
+_WRITTEN = ((int(Acc.COS_TH), int(_Row.COS_TH)), (int(Acc.SIN_TH), int(_Row.SIN_TH)))
+
+#: What the first half of a substep hands to the second: the velocities after the implicit
+#: solve and friction, the ground's normal and friction forces, the contact terms.
+_MidStep = namedtuple("_MidStep", ["vy1", "vphi1", "fn", "ft", "cg", "fk", "ks", "cs"])
 
 
-@nb.njit(inline="always", **_jit)
-def _store_mid_step(sc, j, vy1, vphi1, fn, ft, cg, fk, ks, cs):
-    """What the first half of a substep hands to the second (velocities after the implicit
-    solve and friction, the ground's normal and friction forces, the contact terms)."""
-    sc[_VY1, j] = vy1
-    sc[_VPHI1, j] = vphi1
-    sc[_FN, j] = fn
-    sc[_FT, j] = ft
-    sc[_CG, j] = cg
-    sc[_FK, j] = fk
-    sc[_KS, j] = ks
-    sc[_CS, j] = cs
+@nb.njit(**INLINE)
+def _store_mid_step(sc, j, mid):
+    sc[_Row.VY1, j] = mid.vy1
+    sc[_Row.VPHI1, j] = mid.vphi1
+    sc[_Row.FN, j] = mid.fn
+    sc[_Row.FT, j] = mid.ft
+    sc[_Row.CG, j] = mid.cg
+    sc[_Row.FK, j] = mid.fk
+    sc[_Row.KS, j] = mid.ks
+    sc[_Row.CS, j] = mid.cs
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _load_mid_step(sc, j):
-    return (sc[_VY1, j], sc[_VPHI1, j], sc[_FN, j], sc[_FT, j], sc[_CG, j], sc[_FK, j],
-            sc[_KS, j], sc[_CS, j])
+    return _MidStep(vy1=sc[_Row.VY1, j], vphi1=sc[_Row.VPHI1, j], fn=sc[_Row.FN, j],
+                    ft=sc[_Row.FT, j], cg=sc[_Row.CG, j], fk=sc[_Row.FK, j], ks=sc[_Row.KS, j],
+                    cs=sc[_Row.CS, j])
 
 
-@nb.njit(**_jit)
+@nb.njit(**INLINE)
+def _track_state(sc, j):
+    """The metrics of lander ``j``'s current state (extremes, flags, the first bottom-out).
+
+    Each update is idempotent, so doing it at the start of every substep, and once more after
+    the last, counts every state once. Selects only (the substep loop inlines it)."""
+    y = sc[_Row.Y, j]
+    phi = sc[_Row.PHI, j]
+    inverted = sc[_Row.INVERTED, j] != 0.0
+    yp = y + sc[_Row.S, j] * sc[_Row.SIN_TH, j]  # foot height
+    sc[_Row.Y_MAX_POST, j] = (y if inverted and y > sc[_Row.Y_MAX_POST, j]
+                              else sc[_Row.Y_MAX_POST, j])
+    sc[_Row.LIFTOFF, j] = 1.0 if inverted and yp > 0.0 else sc[_Row.LIFTOFF, j]
+    sc[_Row.PHI_MAX, j] = phi if phi > sc[_Row.PHI_MAX, j] else sc[_Row.PHI_MAX, j]
+    first_bottom = phi > sc[_Row.PHI_END, j] and sc[_Row.BOTTOMED, j] == 0.0
+    sc[_Row.T_BOTTOM, j] = sc[_Row.T, j] if first_bottom else sc[_Row.T_BOTTOM, j]
+    sc[_Row.BOTTOMED, j] = 1.0 if first_bottom else sc[_Row.BOTTOMED, j]
+    sc[_Row.Y_MIN, j] = y if y < sc[_Row.Y_MIN, j] else sc[_Row.Y_MIN, j]
+    sc[_Row.CRASHED, j] = 1.0 if y <= 0.0 else sc[_Row.CRASHED, j]
+
+
+@_cached
 def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
 
-    ``damping`` [N m s/rad], ``ratchet`` and ``active`` (bool or 0/1 numbers) are indexed by
-    lander like ``state`` (an empty ``active`` means every lander).
+    ``damping`` [N m s/rad], ``ratchet`` and ``active`` (0/1 numbers) are indexed by lander like
+    ``state`` (an empty ``active`` means every lander).
     Landers that are not ``active``, or that have gone non-finite, are computed with the others
     but left as they were. Each lander's arithmetic is the same whatever the block holds, and
     the compiled SIMD and scalar forms of the loop perform the same IEEE operations, so one
@@ -418,174 +435,142 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
     m = hi - lo
     if m < 0 or m > BLOCK:
         raise ValueError("run_block: hi - lo must lie in [0, BLOCK]")
+    R = _Row
     sc = np.empty((_N_ROWS, BLOCK))
     n_table = tables.shape[2]
     flat = tables.ravel()
     for j in range(m):
         i = lo + j
-        phi = state[i, 2]
-        sc[_Y, j] = state[i, 0]
-        sc[_VY, j] = state[i, 1]
-        sc[_PHI, j] = phi
-        sc[_VPHI, j] = state[i, 3]
-        sc[_T, j] = acc[i, A_T]
-        sc[_PEAK, j] = acc[i, A_PEAK_DEC]
-        sc[_PEAK_STROKE, j] = acc[i, A_PEAK_DEC_STROKE]
-        sc[_PEAK_FN, j] = acc[i, A_PEAK_FN]
-        sc[_INV, j] = acc[i, A_INVERTED]
-        sc[_ED, j] = acc[i, A_ED]
-        sc[_W_HINGE, j] = acc[i, A_W_HINGE]
-        sc[_W_GROUND, j] = acc[i, A_W_GROUND]
-        sc[_W_FRIC, j] = acc[i, A_W_FRICTION]
-        sc[_W_STOP, j] = acc[i, A_W_STOP]
-        sc[_W_RATCHET, j] = acc[i, A_W_RATCHET]
-        sc[_PHI_MAX, j] = acc[i, A_PHI_MAX]
-        sc[_Y_MAX_POST, j] = acc[i, A_Y_MAX_POST]
-        sc[_Y_MIN, j] = acc[i, A_Y_MIN]
-        sc[_LIFTOFF, j] = acc[i, A_LIFTOFF]
-        sc[_ACC, j] = acc[i, A_ACC]
-        sc[_FN, j] = acc[i, A_FN]
-        sc[_T_INV, j] = acc[i, A_T_INV]
-        sc[_Y_INV, j] = acc[i, A_Y_INV]
-        sc[_BOTTOMED, j] = acc[i, A_BOTTOMED]
-        sc[_T_BOTTOM, j] = acc[i, A_T_BOTTOM]
-        sc[_CRASHED, j] = acc[i, A_CRASHED]
-        ml = params[i, P_ML]
-        a = params[i, P_A]
-        mt = params[i, P_MC] + ml
-        g = params[i, P_G]
-        row = int(params[i, P_TABLE])
-        sc[_S, j] = params[i, P_S]
-        sc[_KGD, j] = params[i, P_KGD]
-        sc[_KEND, j] = params[i, P_KEND]
-        sc[_MU, j] = params[i, P_MU]
-        sc[_VTOL, j] = params[i, P_VTOL]
-        sc[_PHI_END, j] = params[i, P_PHI_END]
-        sc[_TH0, j] = params[i, P_TH0]
-        sc[_MLA, j] = ml * a
-        sc[_MLGA, j] = ml * g * a
-        sc[_MTG, j] = mt * g
-        sc[_MT, j] = mt
-        sc[_INV_MT, j] = 1.0 / mt
-        sc[_M22, j] = ml * a * a + params[i, P_JQ]
-        sc[_CGD, j] = params[i, P_CGD]
-        sc[_CEND, j] = params[i, P_CEND]
-        sc[_CODE, j] = params[i, P_SPRING]
-        sc[_PRE, j] = _TWO_OVER_PI * params[i, P_M0]
-        sc[_K, j] = params[i, P_K]
-        sc[_F, j] = params[i, P_F]
-        sc[_ROW0, j] = row * 2 * n_table
-        sc[_INV_H, j] = 1.0 / params[i, P_TABLE_DPHI]
-        sc[_END_EXCESS, j] = tables[row, 0, n_table - 1] - params[i, P_M0]
-        sc[_M0, j] = params[i, P_M0]
-        sc[_C_HINGE, j] = damping[i]
-        sc[_RATCHET, j] = 1.0 if ratchet[i] != 0 else 0.0
+        sc[R.Y, j] = state[i, State.Y]
+        sc[R.VY, j] = state[i, State.VY]
+        sc[R.PHI, j] = state[i, State.PHI]
+        sc[R.VPHI, j] = state[i, State.VPHI]
+        for col, row in _CARRIED:
+            sc[row, j] = acc[i, col]
+        ml = params[i, Par.ML]
+        a = params[i, Par.A]
+        mt = params[i, Par.MC] + ml
+        g = params[i, Par.G]
+        table = int(params[i, Par.TABLE])
+        sc[R.S, j] = params[i, Par.S]
+        sc[R.KGD, j] = params[i, Par.KGD]
+        sc[R.KEND, j] = params[i, Par.KEND]
+        sc[R.MU, j] = params[i, Par.MU]
+        sc[R.VTOL, j] = params[i, Par.VTOL]
+        sc[R.PHI_END, j] = params[i, Par.PHI_END]
+        sc[R.TH0, j] = params[i, Par.TH0]
+        sc[R.MLA, j] = ml * a
+        sc[R.MLGA, j] = ml * g * a
+        sc[R.MTG, j] = mt * g
+        sc[R.MT, j] = mt
+        sc[R.INV_MT, j] = 1.0 / mt
+        sc[R.M22, j] = ml * a * a + params[i, Par.JQ]
+        sc[R.CGD, j] = params[i, Par.CGD]
+        sc[R.CEND, j] = params[i, Par.CEND]
+        sc[R.CODE, j] = params[i, Par.SPRING]
+        sc[R.PRE, j] = laws.preload_amplitude(params[i, Par.M0])
+        sc[R.K, j] = params[i, Par.K]
+        sc[R.F, j] = params[i, Par.F]
+        sc[R.ROW0, j] = table * 2 * n_table
+        sc[R.INV_H, j] = 1.0 / params[i, Par.TABLE_DPHI]
+        sc[R.END_EXCESS, j] = tables[table, 0, n_table - 1] - params[i, Par.M0]
+        sc[R.M0, j] = params[i, Par.M0]
+        sc[R.C_HINGE, j] = damping[i]
+        sc[R.RATCHET, j] = 1.0 if ratchet[i] != 0 else 0.0
     # (cos, sin) of each leg angle theta_0 + varphi, in SIMD; libm's where the angle is huge
     for j in range(m):
-        th = sc[_TH0, j] + sc[_PHI, j]
-        cth, sth = _cos_sin(th)
-        sc[_CTH, j] = cth
-        sc[_STH, j] = sth
-        sc[_BIG_TURN, j] = 0.0 if abs(th) <= SINCOS_MAX_ARG else 1.0  # (NaN included)
+        th = sc[R.TH0, j] + sc[R.PHI, j]
+        cth, sth = laws.cos_sin(th)
+        sc[R.COS_TH, j] = cth
+        sc[R.SIN_TH, j] = sth
+        sc[R.BIG_TURN, j] = 0.0 if abs(th) <= laws.SINCOS_MAX_ARG else 1.0  # (NaN included)
     inv_dt = 1.0 / dt
-    x_last = float(n_table - 1)
     for _ in range(n_substeps):
         # (cos, sin) from libm where the last step's flag asks for it; then the drum table lookup
-        # (a gather, kept out of the SIMD loops): the excess of the synthesised drum's torque
-        # over M_0 at varphi, constant beyond the stroke
+        # (a gather, kept out of the SIMD loops)
         for j in range(m):
-            if sc[_BIG_TURN, j] != 0.0:
-                cth, sth = _cos_sin_scalar(sc[_TH0, j] + sc[_PHI, j])
-                sc[_CTH, j] = cth
-                sc[_STH, j] = sth
-            x = sc[_PHI, j] * sc[_INV_H, j]
-            xc = x if x < x_last else x_last  # (NaN goes to x_last: the index stays valid)
-            xc = xc if xc > 0.0 else 0.0
-            k = int(xc)
-            k = k if k < n_table - 2 else n_table - 2
-            o = int(sc[_ROW0, j]) + k
-            d0 = flat[o]
-            sc[_DRUM, j] = (sc[_END_EXCESS, j] if x >= x_last
-                            else d0 - sc[_M0, j] + (flat[o + 1] - d0) * (x - k))
+            if sc[R.BIG_TURN, j] != 0.0:
+                cth, sth = laws.cos_sin_any(sc[R.TH0, j] + sc[R.PHI, j])
+                sc[R.COS_TH, j] = cth
+                sc[R.SIN_TH, j] = sth
+            sc[R.DRUM, j] = laws.drum_excess(sc[R.PHI, j] * sc[R.INV_H, j], flat,
+                                             int(sc[R.ROW0, j]), n_table, sc[R.M0, j],
+                                             sc[R.END_EXCESS, j])
         for j in range(m):
-            phi = sc[_PHI, j]
+            phi = sc[R.PHI, j]
             # spring torque M_k(varphi), as spring_torque_only
-            sc[_MK, j] = _spring_law(sc[_CODE, j], phi, sc[_K, j] * phi,
-                                     sc[_PRE, j] * _atan(sc[_F, j] * phi), sc[_DRUM, j])
+            sc[R.MK, j] = laws.spring_select(sc[R.CODE, j], phi, sc[R.K, j] * phi,
+                                             laws.preload_torque(phi, sc[R.PRE, j], sc[R.F, j]),
+                                             sc[R.DRUM, j])
         for j in range(m):
-            y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
-            phi_end = sc[_PHI_END, j]
-            yp = y + s * sth  # foot height
-            # metrics of the state the previous substep reached (each update is idempotent, so
-            # doing it here, and once more after the last substep, counts every state once)
-            sc[_Y_MAX_POST, j] = y if inverted and y > sc[_Y_MAX_POST, j] else sc[_Y_MAX_POST, j]
-            sc[_LIFTOFF, j] = 1.0 if inverted and yp > 0.0 else sc[_LIFTOFF, j]
-            sc[_PHI_MAX, j] = phi if phi > sc[_PHI_MAX, j] else sc[_PHI_MAX, j]
-            first_bottom = phi > phi_end and sc[_BOTTOMED, j] == 0.0
-            sc[_T_BOTTOM, j] = t if first_bottom else sc[_T_BOTTOM, j]
-            sc[_BOTTOMED, j] = 1.0 if first_bottom else sc[_BOTTOMED, j]
-            sc[_Y_MIN, j] = y if y < sc[_Y_MIN, j] else sc[_Y_MIN, j]
-            sc[_CRASHED, j] = 1.0 if y <= 0.0 else sc[_CRASHED, j]
-
-            c_hinge = sc[_C_HINGE, j]
-            kgd = sc[_KGD, j]
-            kend = sc[_KEND, j]
-            mk = sc[_MK, j]
-
-            mt, m12, m22, qy, qphi, _, c12, c22, fk, cg, ks, cs, _, over, jy = _forces_scalar(
-                y, vy, phi, vphi, cth, sth, c_hinge, mk, sc[_MLA, j], sc[_MLGA, j], sc[_MTG, j],
-                s, sc[_MT, j], sc[_M22, j], kgd, sc[_CGD, j], phi_end, kend, sc[_CEND, j],
+            _track_state(sc, j)  # the state the previous substep reached
+            y = sc[R.Y, j]
+            vy = sc[R.VY, j]
+            phi = sc[R.PHI, j]
+            vphi = sc[R.VPHI, j]
+            cth = sc[R.COS_TH, j]
+            sth = sc[R.SIN_TH, j]
+            s = sc[R.S, j]
+            fr = generalised_forces(
+                y, vy, phi, vphi, cth, sth, sc[R.C_HINGE, j], sc[R.MK, j], sc[R.MLA, j],
+                sc[R.MLGA, j], sc[R.MTG, j], s, sc[R.MT, j], sc[R.M22, j], sc[R.KGD, j],
+                sc[R.CGD, j], sc[R.PHI_END, j], sc[R.KEND, j], sc[R.CEND, j],
             )
             # (M + dt C) v1 = M v + dt Q: damping implicit, everything else explicit
-            a11 = mt + dt * cg
-            a12 = m12 + dt * c12
-            a22 = m22 + dt * c22
+            a11 = fr.m11 + dt * fr.c11
+            a12 = fr.m12 + dt * fr.c12
+            a22 = fr.m22 + dt * fr.c22
             inv_det_a = 1.0 / (a11 * a22 - a12 * a12)
-            r1 = mt * vy + m12 * vphi + dt * qy
-            r2 = m12 * vy + m22 * vphi + dt * qphi
+            r1 = fr.m11 * vy + fr.m12 * vphi + dt * fr.qy
+            r2 = fr.m12 * vy + fr.m22 * vphi + dt * fr.qphi
             vy1 = (a22 * r1 - a12 * r2) * inv_det_a
             vphi1 = (a11 * r2 - a12 * r1) * inv_det_a
-            fn = fk - cg * (vy1 + jy * vphi1)  # the ground force this step applies
+            fn = laws.ground_normal_force(fr.fk, fr.cg, vy1 + fr.jy * vphi1)  # what it applies
 
-            # Coulomb friction at the foot, implicit: the tangential velocity after the step
-            # decides the force, so a sliding foot stops exactly instead of chattering.
-            mu_n = sc[_MU, j] * fn
-            vtol = sc[_VTOL, j]
-            jx = -s * sth  # x_P' = jx varphi'
+            # Coulomb friction at the foot, implicit (laws.coulomb_friction), with the
+            # velocity change it causes along x_P' = jx varphi'
+            mu_n = sc[R.MU, j] * fn
+            jx = -s * sth
             w = jx * jx * a11 * inv_det_a  # inverse effective mass of the foot along x
-            v_star = jx * vphi1
-            sgn = 1.0 if v_star > 0.0 else -1.0
-            sliding = (v_star - dt * w * mu_n * sgn) * sgn >= vtol
-            ft = -mu_n * sgn if sliding else -mu_n * v_star / (vtol + dt * w * mu_n)
+            ft = laws.coulomb_friction(mu_n, jx * vphi1, sc[R.VTOL, j], dt * w)
             friction = mu_n > 0.0
-            ft = ft if friction else 0.0
             vy1 = vy1 + dt * (-a12 * inv_det_a) * jx * ft if friction else vy1
             vphi1 = vphi1 + dt * (a11 * inv_det_a) * jx * ft if friction else vphi1
-            fn = fk - cg * (vy1 + jy * vphi1) if friction else fn
+            fn = laws.ground_normal_force(fr.fk, fr.cg, vy1 + fr.jy * vphi1) if friction else fn
 
-            _store_mid_step(sc, j, vy1, vphi1, fn, ft, cg, fk, ks, cs)
+            _store_mid_step(sc, j, _MidStep(vy1=vy1, vphi1=vphi1, fn=fn, ft=ft, cg=fr.cg,
+                                            fk=fr.fk, ks=fr.ks, cs=fr.cs))
         # the second half of the step, split off because a lander's substep is one long chain
         # of dependent operations: shorter loops let the processor overlap more landers' chains
         for j in range(m):
-            y, vy, phi, vphi, cth, sth, t, s, inverted = _lander_now(sc, j)
-            vy1, vphi1, fn, ft, cg, fk, ks, cs = _load_mid_step(sc, j)
-            c_hinge = sc[_C_HINGE, j]
-            kgd = sc[_KGD, j]
-            kend = sc[_KEND, j]
-            mt = sc[_MT, j]
-            m22 = sc[_M22, j]
-            m12 = sc[_MLA, j] * cth
+            y = sc[R.Y, j]
+            vy = sc[R.VY, j]
+            phi = sc[R.PHI, j]
+            vphi = sc[R.VPHI, j]
+            cth = sc[R.COS_TH, j]
+            sth = sc[R.SIN_TH, j]
+            t = sc[R.T, j]
+            s = sc[R.S, j]
+            inverted = sc[R.INVERTED, j] != 0.0
+            mid = _load_mid_step(sc, j)
+            vy1 = mid.vy1
+            vphi1 = mid.vphi1
+            fn = mid.fn
+            c_hinge = sc[R.C_HINGE, j]
+            mt = sc[R.MT, j]
+            m22 = sc[R.M22, j]
+            m12 = sc[R.MLA, j] * cth
             jy = s * cth
             jx = -s * sth
             yp = y + s * sth
-            over = phi - sc[_PHI_END, j]
+            over = phi - sc[R.PHI_END, j]
             vphi_damped = vphi1
             vyp_damped = vy1 + jy * vphi1  # the foot's vertical velocity the ground damper saw
             # The ratchet: while engaged the leg may compress but never turn back (varphi' >= 0).
             # A constraint impulse on varphi alone (a torque between leg and chassis) removes the
             # backward motion: M dv = (0, lam), lam = -varphi' det(M) / M_11.
-            held = sc[_RATCHET, j] != 0.0 and vphi1 < 0.0
-            inv_mt = sc[_INV_MT, j]
+            held = sc[R.RATCHET, j] != 0.0 and vphi1 < 0.0
+            inv_mt = sc[R.INV_MT, j]
             lam = -vphi1 * (mt * m22 - m12 * m12) * inv_mt if held else 0.0
             vy1 = vy1 + m12 * vphi1 * inv_mt if held else vy1
             vphi1 = 0.0 if held else vphi1
@@ -598,113 +583,79 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             # the elastic force it no longer applies.)
             vphi_mid = 0.5 * (vphi + vphi1)
             vy_mid = 0.5 * (vy + vy1)
-            sc[_W_HINGE, j] += c_hinge * vphi_damped * vphi_mid * dt
-            w_stop = (cs * vphi_damped * vphi_mid * dt if ks > 0.0
-                      else -kend * over * vphi_mid * dt)
-            sc[_W_STOP, j] += w_stop if over > 0.0 else 0.0
+            sc[R.W_HINGE, j] += c_hinge * vphi_damped * vphi_mid * dt
+            w_stop = (mid.cs * vphi_damped * vphi_mid * dt if mid.ks > 0.0
+                      else -sc[R.KEND, j] * over * vphi_mid * dt)
+            sc[R.W_STOP, j] += w_stop if over > 0.0 else 0.0
             vyp_mid = vy_mid + jy * vphi_mid
-            w_ground = cg * vyp_damped * vyp_mid * dt if fk > 0.0 else -kgd * yp * vyp_mid * dt
-            sc[_W_GROUND, j] += w_ground if yp < 0.0 else 0.0
-            sc[_W_FRIC, j] += -ft * jx * vphi_mid * dt if ft != 0.0 else 0.0
-            sc[_W_RATCHET, j] += -lam * vphi_mid
+            w_ground = (mid.cg * vyp_damped * vyp_mid * dt if mid.fk > 0.0
+                        else -sc[R.KGD, j] * yp * vyp_mid * dt)
+            sc[R.W_GROUND, j] += w_ground if yp < 0.0 else 0.0
+            sc[R.W_FRICTION, j] += -mid.ft * jx * vphi_mid * dt if mid.ft != 0.0 else 0.0
+            sc[R.W_RATCHET, j] += -lam * vphi_mid
 
             # metrics of this step
             a_meas = (vy1 - vy) * inv_dt
-            sc[_ACC, j] = a_meas
-            sc[_PEAK, j] = a_meas if a_meas > sc[_PEAK, j] else sc[_PEAK, j]
-            sc[_PEAK_FN, j] = fn if fn > sc[_PEAK_FN, j] else sc[_PEAK_FN, j]
-            sc[_PEAK_STROKE, j] = (a_meas if not inverted and a_meas > sc[_PEAK_STROKE, j]
-                                   else sc[_PEAK_STROKE, j])
+            sc[R.ACC, j] = a_meas
+            sc[R.PEAK_DEC, j] = a_meas if a_meas > sc[R.PEAK_DEC, j] else sc[R.PEAK_DEC, j]
+            sc[R.PEAK_FN, j] = fn if fn > sc[R.PEAK_FN, j] else sc[R.PEAK_FN, j]
+            sc[R.PEAK_DEC_STROKE, j] = (a_meas if not inverted and a_meas > sc[R.PEAK_DEC_STROKE, j]
+                                        else sc[R.PEAK_DEC_STROKE, j])
             moving_down = vy1 < 0.0
             # E_d of Eq 28 is F_y dy_G while the chassis moves down. At the inversion positions
             # are piecewise linear in time, so the lowest point is y itself, reached at t, and
             # the half step down before it still counts toward E_d: both are continuous in the
             # parameters (the Table 4 fit needs that).
             e_d = -fn * vy_mid * dt if moving_down else -fn * 0.5 * vy * dt
-            sc[_ED, j] += 0.0 if inverted else e_d
+            sc[R.ED, j] += 0.0 if inverted else e_d
             inverts = not inverted and not moving_down
-            sc[_T_INV, j] = t if inverts else sc[_T_INV, j]
-            sc[_Y_INV, j] = y if inverts else sc[_Y_INV, j]
-            sc[_Y_MAX_POST, j] = y if inverts else sc[_Y_MAX_POST, j]
-            sc[_INV, j] = 1.0 if inverted or inverts else 0.0
+            sc[R.T_INV, j] = t if inverts else sc[R.T_INV, j]
+            sc[R.Y_INV, j] = y if inverts else sc[R.Y_INV, j]
+            sc[R.Y_MAX_POST, j] = y if inverts else sc[R.Y_MAX_POST, j]
+            sc[R.INVERTED, j] = 1.0 if inverted or inverts else 0.0
 
             # drift, and (cos, sin) of the leg angle rotated by d instead of recomputed
             d = dt * vphi1
-            sc[_Y, j] = y + dt * vy1
-            sc[_PHI, j] = phi + d
-            sc[_VY, j] = vy1
-            sc[_VPHI, j] = vphi1
-            sc[_T, j] = t + dt
+            sc[R.Y, j] = y + dt * vy1
+            sc[R.PHI, j] = phi + d
+            sc[R.VY, j] = vy1
+            sc[R.VPHI, j] = vphi1
+            sc[R.T, j] = t + dt
             d2 = d * d
             cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)))
             sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))))
-            sc[_CTH, j] = cth * cd - sth * sd
-            sc[_STH, j] = sth * cd + cth * sd
-            sc[_BIG_TURN, j] = 0.0 if -0.02 < d < 0.02 else 1.0  # the series' error > 1e-16
+            sc[R.COS_TH, j] = cth * cd - sth * sd
+            sc[R.SIN_TH, j] = sth * cd + cth * sd
+            sc[R.BIG_TURN, j] = 0.0 if -0.02 < d < 0.02 else 1.0  # the series' error > 1e-16
     for j in range(m):
-        if sc[_BIG_TURN, j] != 0.0:
-            cth, sth = _cos_sin_scalar(sc[_TH0, j] + sc[_PHI, j])
-            sc[_CTH, j] = cth
-            sc[_STH, j] = sth
+        if sc[R.BIG_TURN, j] != 0.0:
+            cth, sth = laws.cos_sin_any(sc[R.TH0, j] + sc[R.PHI, j])
+            sc[R.COS_TH, j] = cth
+            sc[R.SIN_TH, j] = sth
     for j in range(m):
         i = lo + j
-        if (active.size and active[i] == 0) or acc[i, A_NONFINITE] != 0.0:
+        if (active.size and active[i] == 0) or acc[i, Acc.NONFINITE] != 0.0:
             continue
-        y = sc[_Y, j]
-        vy = sc[_VY, j]
-        phi = sc[_PHI, j]
-        vphi = sc[_VPHI, j]
-        t = sc[_T, j]
-        inverted = sc[_INV, j] != 0.0
-        # the metrics of the state the last substep reached
-        if inverted and y > sc[_Y_MAX_POST, j]:
-            sc[_Y_MAX_POST, j] = y
-        if inverted and y + sc[_S, j] * sc[_STH, j] > 0.0:
-            sc[_LIFTOFF, j] = 1.0
-        if phi > sc[_PHI_MAX, j]:
-            sc[_PHI_MAX, j] = phi
-        if phi > sc[_PHI_END, j] and sc[_BOTTOMED, j] == 0.0:
-            sc[_BOTTOMED, j] = 1.0
-            sc[_T_BOTTOM, j] = t
-        if y < sc[_Y_MIN, j]:
-            sc[_Y_MIN, j] = y
-        if y <= 0.0:
-            sc[_CRASHED, j] = 1.0
-        state[i, 0] = y
-        state[i, 1] = vy
-        state[i, 2] = phi
-        state[i, 3] = vphi
-        acc[i, A_T] = t
-        acc[i, A_PEAK_DEC] = sc[_PEAK, j]
-        acc[i, A_PEAK_DEC_STROKE] = sc[_PEAK_STROKE, j]
-        acc[i, A_PEAK_SF] = sc[_PEAK, j] + params[i, P_G]
-        acc[i, A_PEAK_FN] = sc[_PEAK_FN, j]
-        acc[i, A_INVERTED] = sc[_INV, j]
-        acc[i, A_ED] = sc[_ED, j]
-        acc[i, A_W_HINGE] = sc[_W_HINGE, j]
-        acc[i, A_W_GROUND] = sc[_W_GROUND, j]
-        acc[i, A_W_FRICTION] = sc[_W_FRIC, j]
-        acc[i, A_W_STOP] = sc[_W_STOP, j]
-        acc[i, A_W_RATCHET] = sc[_W_RATCHET, j]
-        acc[i, A_PHI_MAX] = sc[_PHI_MAX, j]
-        acc[i, A_Y_MAX_POST] = sc[_Y_MAX_POST, j]
-        acc[i, A_Y_MIN] = sc[_Y_MIN, j]
-        acc[i, A_LIFTOFF] = sc[_LIFTOFF, j]
-        acc[i, A_ACC] = sc[_ACC, j]
-        acc[i, A_FN] = sc[_FN, j]
-        acc[i, A_T_INV] = sc[_T_INV, j]
-        acc[i, A_Y_INV] = sc[_Y_INV, j]
-        acc[i, A_BOTTOMED] = sc[_BOTTOMED, j]
-        acc[i, A_T_BOTTOM] = sc[_T_BOTTOM, j]
-        acc[i, A_CRASHED] = sc[_CRASHED, j]
-        acc[i, A_COS_TH] = sc[_CTH, j]
-        acc[i, A_SIN_TH] = sc[_STH, j]
+        _track_state(sc, j)  # the state the last substep reached
+        y = sc[R.Y, j]
+        vy = sc[R.VY, j]
+        phi = sc[R.PHI, j]
+        vphi = sc[R.VPHI, j]
+        state[i, State.Y] = y
+        state[i, State.VY] = vy
+        state[i, State.PHI] = phi
+        state[i, State.VPHI] = vphi
+        for col, row in _CARRIED:
+            acc[i, col] = sc[row, j]
+        for col, row in _WRITTEN:
+            acc[i, col] = sc[row, j]
+        acc[i, Acc.PEAK_SF] = sc[R.PEAK_DEC, j] + params[i, Par.G]
         if not (math.isfinite(y) and math.isfinite(vy) and math.isfinite(phi)
                 and math.isfinite(vphi)):
-            acc[i, A_NONFINITE] = 1.0  # frozen from now on; the caller raises
+            acc[i, Acc.NONFINITE] = 1.0  # frozen from now on; the caller raises
 
 
-@nb.njit(**_jit)
+@_cached
 def _step_serial(state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
     n = state.shape[0]
     for lo in range(0, n, BLOCK):
@@ -712,7 +663,7 @@ def _step_serial(state, acc, params, tables, damping, ratchet, active, n_substep
                   n_substeps, dt)
 
 
-@nb.njit(parallel=True, **_jit)
+@cached_njit(laws, layout, parallel=True)
 def _step_parallel(state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
     n = state.shape[0]
     for b in nb.prange((n + BLOCK - 1) // BLOCK):
@@ -740,72 +691,73 @@ def step_batch(
 ) -> None:
     """Advance every lander by ``n_substeps`` steps of ``dt`` seconds, in place.
 
-    ``state`` (N, 4) float64, ``acc`` (N, N_ACC) float64, ``params`` (N, N_PARAMS) float64,
-    ``tables`` (D, 2, G) float64, ``damping`` (N,) float64 hinge damping in N m s/rad,
-    ``ratchet`` (N,) bool. A lander whose state goes non-finite is frozen and flagged in
-    ``acc[:, A_NONFINITE]``; the caller turns that into an error.
+    ``state`` (N, 4) float64 (:class:`State`), ``acc`` (N, N_ACC) float64 (:class:`Acc`),
+    ``params`` (N, N_PARAMS) float64 (:class:`Par`), ``tables`` (D, 2, G) float64, ``damping``
+    (N,) float64 hinge damping in N m s/rad, ``ratchet`` (N,) bool. A lander whose state goes
+    non-finite is frozen and flagged in ``acc[:, Acc.NONFINITE]``; the caller turns that into
+    an error.
     """
     fn = _step_parallel if state.shape[0] > PARALLEL_THRESHOLD else _step_serial
     fn(state, acc, params, tables, damping, ratchet, _EVERY, n_substeps, dt)
 
 
-@nb.njit(**_jit)
+# -------------------------------------------------------------------------- energies --
+@nb.njit(**JIT)
 def _energy_one(st, p, tables, c_hinge, dt):
-    mc = p[P_MC]
-    ml = p[P_ML]
-    a = p[P_A]
-    s = p[P_S]
-    g = p[P_G]
-    y, vy, phi, vphi = st[0], st[1], st[2], st[3]
+    """(kinetic, gravitational, elastic) energy of one lander [J] (see :func:`energy_batch`)."""
+    ml = p[Par.ML]
+    a = p[Par.A]
+    g = p[Par.G]
+    y, vy, phi, vphi = st[State.Y], st[State.VY], st[State.PHI], st[State.VPHI]
     # The stored velocity is the leapfrog half-step one; energy is evaluated with the velocity
     # synchronised to the positions, v + dt/2 * a(q, v), which makes it second-order accurate.
     r = _accelerations(y, vy, phi, vphi, c_hinge, p, tables)
-    vy = vy + 0.5 * dt * r[0]
-    vphi = vphi + 0.5 * dt * r[1]
-    th = p[P_TH0] + phi
+    vy = vy + 0.5 * dt * r.ay
+    vphi = vphi + 0.5 * dt * r.aphi
+    th = p[Par.TH0] + phi
     cth = math.cos(th)
     sth = math.sin(th)
-    mt = mc + ml
-    j = ml * a * a + p[P_JQ]
-    kinetic = 0.5 * (mt * vy * vy + 2.0 * ml * a * cth * vy * vphi + j * vphi * vphi)
-    potential = mt * g * y + ml * g * a * sth
-    _, vk = spring_torque(phi, p, tables)
-    over = phi - p[P_PHI_END]
-    vstop = 0.5 * p[P_KEND] * over * over if over > 0.0 else 0.0
-    yp = y + s * sth
-    vground = 0.5 * p[P_KGD] * yp * yp if yp < 0.0 else 0.0
+    mt = p[Par.MC] + ml
+    kinetic = laws.kinetic_energy(mt, ml * a, ml * a * a + p[Par.JQ], cth, vy, vphi)
+    potential = laws.gravity_potential(mt * g, ml * g * a, y, sth)
+    vk = spring_torque(phi, p, tables)[1]
+    vstop = laws.end_stop_potential(phi - p[Par.PHI_END], p[Par.KEND])
+    vground = laws.ground_potential(y + p[Par.S] * sth, p[Par.KGD])
     return kinetic, potential, vk + vstop + vground
 
 
-@nb.njit(**_jit)
+@_cached
 def energy_batch(state, params, tables, damping, dt, out):
-    """Kinetic, gravitational and elastic (spring + end stop + ground) energy per lander [J].
+    """Kinetic, gravitational and elastic (spring + end stop + ground) energy per lander [J]
+    into ``out`` (N, 3) (columns :class:`Energy`).
 
     ``dt`` is the step the state was advanced with (0 for a state whose velocity is exact).
     """
     for i in range(state.shape[0]):
-        k, v, e = _energy_one(state[i], params[i], tables, damping[i], dt)
-        out[i, 0] = k
-        out[i, 1] = v
-        out[i, 2] = e
+        kinetic, gravity, elastic = _energy_one(state[i], params[i], tables, damping[i], dt)
+        out[i, Energy.KINETIC] = kinetic
+        out[i, Energy.GRAVITY] = gravity
+        out[i, Energy.ELASTIC] = elastic
 
 
-@nb.njit(**_jit)
+@_cached
 def start_leapfrog(state, params, tables, damping, dt):
     """Turn exact initial velocities into the half-step velocities the integrator stores."""
     for i in range(state.shape[0]):
         st = state[i]
-        r = _accelerations(st[0], st[1], st[2], st[3], damping[i], params[i], tables)
-        st[1] -= 0.5 * dt * r[0]
-        st[3] -= 0.5 * dt * r[1]
+        r = _accelerations(st[State.Y], st[State.VY], st[State.PHI], st[State.VPHI], damping[i],
+                           params[i], tables)
+        st[State.VY] -= 0.5 * dt * r.ay
+        st[State.VPHI] -= 0.5 * dt * r.aphi
 
 
-@nb.njit(**_jit)
+@_cached
 def accelerations_batch(state, params, tables, damping, out):
     """Instantaneous (y'', varphi'', F_n) of each lander without friction (for references)."""
     for i in range(state.shape[0]):
         st = state[i]
-        r = _accelerations(st[0], st[1], st[2], st[3], damping[i], params[i], tables)
-        out[i, 0] = r[0]
-        out[i, 1] = r[1]
-        out[i, 2] = r[2]
+        r = _accelerations(st[State.Y], st[State.VY], st[State.PHI], st[State.VPHI], damping[i],
+                           params[i], tables)
+        out[i, 0] = r.ay
+        out[i, 1] = r.aphi
+        out[i, 2] = r.fn

@@ -17,21 +17,31 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from enum import auto
+from typing import Any
 
 import numba as nb
 import numpy as np
 
 from ..params import LanderParams
-from . import kernel as K
+from . import kernel, layout
+from .jit import INLINE, cached_njit
+from .kernel import Acc, State
+from .layout import Layout, layout_of, legacy_names
 
 __all__ = [
     "BOOL_METRICS",
     "METRIC_NAMES",
+    "DropConst",
     "DropMetrics",
+    "Metric",
+    "dissipated",
     "drop_constants",
     "metrics_batch",
     "metrics_from_acc",
     "metrics_row",
+    "peak_over_best",
+    "rebound_height",
 ]
 
 
@@ -83,85 +93,121 @@ METRIC_NAMES: tuple[str, ...] = tuple(f.name for f in fields(DropMetrics))
 BOOL_METRICS: frozenset[str] = frozenset(
     f.name for f in fields(DropMetrics) if f.type in ("bool", bool)
 )
-N_METRICS = len(METRIC_NAMES)
+#: The layout of a metrics row: one member per DropMetrics field, named and numbered as the
+#: fields are declared (generated from them, so the two cannot drift apart).
+Metric = layout_of("Metric", METRIC_NAMES)
+N_METRICS = len(Metric)
 
-# the per-lander constants of a drop that the metrics need (columns of drop_constants' rows)
-C_TOUCHDOWN_TIME = 0  # [s]
-C_TOUCHDOWN_SPEED = 1  # [m/s]
-C_BEST_POSSIBLE = 2  # v^2 / (2 Y_available) [m/s^2]
-C_DROP_HEIGHT = 3  # effective drop height H [m]
-C_AVAILABLE_STROKE = 4  # [m]
-N_DROP_CONSTANTS = 5
+
+class DropConst(Layout):
+    """The per-lander constants of a drop that the metrics need (:func:`drop_constants`)."""
+
+    TOUCHDOWN_TIME = auto()  # [s]
+    TOUCHDOWN_SPEED = auto()  # [m/s]
+    BEST_POSSIBLE = auto()  # v^2 / (2 Y_available) [m/s^2]
+    DROP_HEIGHT = auto()  # effective drop height H [m]
+    AVAILABLE_STROKE = auto()  # [m]
+
+
+N_DROP_CONSTANTS = len(DropConst)
+_LEGACY = legacy_names("C_", DropConst)
+
+
+def __getattr__(name: str) -> Any:
+    """The flat names the layout replaced (``C_BEST_POSSIBLE`` is ``DropConst.BEST_POSSIBLE``)."""
+    try:
+        return _LEGACY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
 
 
 def drop_constants(params: LanderParams) -> np.ndarray:
     """The row of per-drop constants :func:`metrics_batch` takes for a lander with ``params``."""
     row = np.zeros(N_DROP_CONSTANTS)
-    row[C_TOUCHDOWN_TIME] = params.touchdown_time_s
-    row[C_TOUCHDOWN_SPEED] = params.touchdown_speed_m_s
-    row[C_BEST_POSSIBLE] = params.best_possible_deceleration_m_s2
-    row[C_DROP_HEIGHT] = params.effective_drop_height_m
-    row[C_AVAILABLE_STROKE] = params.available_stroke_m
+    row[DropConst.TOUCHDOWN_TIME] = params.touchdown_time_s
+    row[DropConst.TOUCHDOWN_SPEED] = params.touchdown_speed_m_s
+    row[DropConst.BEST_POSSIBLE] = params.best_possible_deceleration_m_s2
+    row[DropConst.DROP_HEIGHT] = params.effective_drop_height_m
+    row[DropConst.AVAILABLE_STROKE] = params.available_stroke_m
     return row
 
 
-@nb.njit(inline="always", nogil=True, error_model="numpy")
+# ------------------------------------------------ metrics the environment also reads --
+# (scalars in: the environment's step loop calls them without taking row views)
+@nb.njit(**INLINE)
+def peak_over_best(peak_deceleration, best):
+    """``peak_over_best``: the peak deceleration over the best possible one [m/s^2 / m/s^2]."""
+    return peak_deceleration / best if best > 0.0 else math.nan
+
+
+@nb.njit(**INLINE)
+def rebound_height(inverted, y_max_post, y_inv):
+    """``rebound_height``: the highest chassis height after the inversion point above y_S
+    (``y_inv``), 0 before the inversion [m]."""
+    rebound = y_max_post - y_inv if inverted else 0.0
+    return 0.0 if 0.0 > rebound else rebound  # (as max(rebound, 0), NaN kept)
+
+
+@nb.njit(**INLINE)
+def dissipated(a):
+    """Energy dissipated so far by every dissipative element [J] (the ledger's sum)."""
+    return (a[Acc.W_HINGE] + a[Acc.W_GROUND] + a[Acc.W_FRICTION] + a[Acc.W_STOP]
+            + a[Acc.W_RATCHET])
+
+
+@nb.njit(**INLINE)
 def metrics_row(a, y_touchdown, constants, energy0, energy_now, o):
-    """Every DropMetrics field of one lander into ``o`` (N_METRICS,), in field order, from its
-    accumulator row ``a``, its chassis height at touchdown, its drop ``constants`` row and its
-    energies at touchdown and now [J]. Flags are 0 or 1."""
+    """Every DropMetrics field of one lander into ``o`` (N_METRICS,), by name (:data:`Metric`),
+    from its accumulator row ``a``, its chassis height at touchdown, its drop ``constants`` row
+    and its energies at touchdown and now [J]. Flags are 0 or 1."""
     nan = math.nan
-    t_td = constants[C_TOUCHDOWN_TIME]
-    v = constants[C_TOUCHDOWN_SPEED]
-    best = constants[C_BEST_POSSIBLE]
-    inverted = a[K.A_INVERTED] != 0.0
-    y_s = a[K.A_Y_INV] if inverted else a[K.A_Y_MIN]  # the lowest point y_S
+    t_td = constants[DropConst.TOUCHDOWN_TIME]
+    v = constants[DropConst.TOUCHDOWN_SPEED]
+    inverted = a[Acc.INVERTED] != 0.0
+    y_s = a[Acc.Y_INV] if inverted else a[Acc.Y_MIN]  # the lowest point y_S
     y_d = y_touchdown - y_s
-    t_inv = a[K.A_T_INV] if inverted else nan
+    t_inv = a[Acc.T_INV] if inverted else nan
     theoretical = v * v / (2.0 * y_d) if y_d > 0.0 else nan
-    peak_stroke = a[K.A_PEAK_DEC_STROKE]
+    peak_stroke = a[Acc.PEAK_DEC_STROKE]
     eta = theoretical / peak_stroke if peak_stroke > 0.0 else nan
-    peak = a[K.A_PEAK_DEC]
-    dissipated = (a[K.A_W_HINGE] + a[K.A_W_GROUND] + a[K.A_W_FRICTION] + a[K.A_W_STOP]
-                  + a[K.A_W_RATCHET])
-    rebound = a[K.A_Y_MAX_POST] - y_s if inverted else 0.0
-    o[0] = t_td  # touchdown_time
-    o[1] = v  # touchdown_velocity
-    o[2] = 1.0 if inverted else 0.0  # inverted
-    o[3] = t_td + t_inv  # inversion_time
-    o[4] = t_inv  # deceleration_time
-    o[5] = y_d  # Y_d
-    o[6] = constants[C_DROP_HEIGHT] + y_d  # D
-    o[7] = a[K.A_ED]  # E_d
-    o[8] = theoretical  # theoretical_best
-    o[9] = best  # best_possible_deceleration
-    o[10] = peak  # peak_deceleration
-    o[11] = peak_stroke  # peak_deceleration_stroke
-    o[12] = a[K.A_PEAK_SF]  # peak_specific_force
-    o[13] = peak / best if best > 0.0 else nan  # peak_over_best
-    o[14] = eta  # eta_E_eff
-    o[15] = (peak_stroke - theoretical) / theoretical if theoretical > 0.0 else nan
-    o[16] = eta - 1.0  # eps_eta_vs_theoretical
-    o[17] = 0.0 if 0.0 > rebound else rebound  # rebound_height (as max(rebound, 0))
-    o[18] = 1.0 if a[K.A_LIFTOFF] != 0.0 else 0.0  # lifted_off
-    bottomed = a[K.A_BOTTOMED] != 0.0
-    o[19] = 1.0 if bottomed else 0.0  # bottomed_out
-    o[20] = a[K.A_T_BOTTOM] if bottomed else nan  # bottom_out_time
-    o[21] = 1.0 if a[K.A_CRASHED] != 0.0 else 0.0  # crashed
-    o[22] = a[K.A_PHI_MAX]  # max_deflection
-    o[23] = a[K.A_PEAK_FN]  # peak_ground_force
-    o[24] = a[K.A_W_HINGE]
-    o[25] = a[K.A_W_GROUND]
-    o[26] = a[K.A_W_FRICTION]
-    o[27] = a[K.A_W_STOP]
-    o[28] = a[K.A_W_RATCHET]
-    o[29] = energy0  # energy_initial
-    o[30] = energy_now  # energy_final
-    o[31] = abs(energy_now + dissipated - energy0)  # energy_balance_error
-    o[32] = a[K.A_T]  # duration
+    bottomed = a[Acc.BOTTOMED] != 0.0
+    o[Metric.touchdown_time] = t_td
+    o[Metric.touchdown_velocity] = v
+    o[Metric.inverted] = 1.0 if inverted else 0.0
+    o[Metric.inversion_time] = t_td + t_inv
+    o[Metric.deceleration_time] = t_inv
+    o[Metric.Y_d] = y_d
+    o[Metric.D] = constants[DropConst.DROP_HEIGHT] + y_d
+    o[Metric.E_d] = a[Acc.ED]
+    o[Metric.theoretical_best] = theoretical
+    o[Metric.best_possible_deceleration] = constants[DropConst.BEST_POSSIBLE]
+    o[Metric.peak_deceleration] = a[Acc.PEAK_DEC]
+    o[Metric.peak_deceleration_stroke] = peak_stroke
+    o[Metric.peak_specific_force] = a[Acc.PEAK_SF]
+    o[Metric.peak_over_best] = peak_over_best(a[Acc.PEAK_DEC], constants[DropConst.BEST_POSSIBLE])
+    o[Metric.eta_E_eff] = eta
+    o[Metric.eps_peak_vs_theoretical] = ((peak_stroke - theoretical) / theoretical
+                                         if theoretical > 0.0 else nan)
+    o[Metric.eps_eta_vs_theoretical] = eta - 1.0
+    o[Metric.rebound_height] = rebound_height(inverted, a[Acc.Y_MAX_POST], y_s)
+    o[Metric.lifted_off] = 1.0 if a[Acc.LIFTOFF] != 0.0 else 0.0
+    o[Metric.bottomed_out] = 1.0 if bottomed else 0.0
+    o[Metric.bottom_out_time] = a[Acc.T_BOTTOM] if bottomed else nan
+    o[Metric.crashed] = 1.0 if a[Acc.CRASHED] != 0.0 else 0.0
+    o[Metric.max_deflection] = a[Acc.PHI_MAX]
+    o[Metric.peak_ground_force] = a[Acc.PEAK_FN]
+    o[Metric.dissipated_hinge] = a[Acc.W_HINGE]
+    o[Metric.dissipated_ground] = a[Acc.W_GROUND]
+    o[Metric.dissipated_friction] = a[Acc.W_FRICTION]
+    o[Metric.dissipated_end_stop] = a[Acc.W_STOP]
+    o[Metric.dissipated_ratchet] = a[Acc.W_RATCHET]
+    o[Metric.energy_initial] = energy0
+    o[Metric.energy_final] = energy_now
+    o[Metric.energy_balance_error] = abs(energy_now + dissipated(a) - energy0)
+    o[Metric.duration] = a[Acc.T]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@cached_njit(layout, kernel)
 def metrics_batch(acc, y_touchdown, constants, energy0, energy_now, out):
     """:func:`metrics_row` of k landers: row r of ``out`` (k, N_METRICS) from row r of ``acc``
     (k, N_ACC), ``y_touchdown`` (k,), ``constants`` (k, N_DROP_CONSTANTS), ``energy0`` and
@@ -180,7 +226,7 @@ def metrics_from_acc(
     """Build :class:`DropMetrics` from one lander's accumulator row (see :func:`metrics_batch`)."""
     out = np.empty((1, N_METRICS))
     metrics_batch(np.ascontiguousarray(acc, dtype=np.float64)[None, :],
-                  np.array([float(state0[0])]), drop_constants(params)[None, :],
+                  np.array([float(state0[State.Y])]), drop_constants(params)[None, :],
                   np.array([float(energy0)]), np.array([float(energy_now)]), out)
     return DropMetrics(**{
         name: bool(x) if name in BOOL_METRICS else float(x)

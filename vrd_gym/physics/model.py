@@ -11,6 +11,7 @@ import numpy as np
 
 from ..params import LanderParams
 from . import kernel as K
+from .kernel import Acc, Par, State
 from .synthesis import TABLE_POINTS, VRDDesign, synthesize
 
 __all__ = [
@@ -78,28 +79,28 @@ def pack_params(params: LanderParams, table_row: int = 0) -> np.ndarray:
     """The kernel's parameter row for ``params`` (the drum table must sit at ``table_row``)."""
     m0, k, design = spring_torque_parameters(params)
     row = np.zeros(K.N_PARAMS)
-    row[K.P_MC] = params.chassis_mass_per_leg_kg
-    row[K.P_ML] = params.leg_mass_kg
-    row[K.P_A] = params.leg_com_distance_m
-    row[K.P_JQ] = params.leg_inertia_about_com_kgm2
-    row[K.P_S] = params.leg_length_m
-    row[K.P_TH0] = params.rest_angle_rad
-    row[K.P_PHI_END] = params.stroke_angle_rad
-    row[K.P_KGD] = params.ground_stiffness_N_per_m
-    row[K.P_CGD] = params.ground_damping_Ns_per_m
-    row[K.P_MU] = params.ground_friction
-    row[K.P_VTOL] = params.friction_velocity_tolerance_m_s
-    row[K.P_G] = params.gravity_m_s2
-    row[K.P_SPRING] = K.SPRING_CODES[params.spring_model]
-    row[K.P_M0] = m0
-    row[K.P_K] = k
-    row[K.P_F] = params.preload_sharpness_per_rad
-    row[K.P_KEND] = params.end_stop_stiffness_Nm_per_rad
-    row[K.P_CEND] = params.end_stop_damping_Nms_per_rad
-    row[K.P_TABLE] = table_row
-    row[K.P_TABLE_DPHI] = params.stroke_angle_rad / (TABLE_POINTS - 1)
+    row[Par.MC] = params.chassis_mass_per_leg_kg
+    row[Par.ML] = params.leg_mass_kg
+    row[Par.A] = params.leg_com_distance_m
+    row[Par.JQ] = params.leg_inertia_about_com_kgm2
+    row[Par.S] = params.leg_length_m
+    row[Par.TH0] = params.rest_angle_rad
+    row[Par.PHI_END] = params.stroke_angle_rad
+    row[Par.KGD] = params.ground_stiffness_N_per_m
+    row[Par.CGD] = params.ground_damping_Ns_per_m
+    row[Par.MU] = params.ground_friction
+    row[Par.VTOL] = params.friction_velocity_tolerance_m_s
+    row[Par.G] = params.gravity_m_s2
+    row[Par.SPRING] = K.SPRING_CODES[params.spring_model]
+    row[Par.M0] = m0
+    row[Par.K] = k
+    row[Par.F] = params.preload_sharpness_per_rad
+    row[Par.KEND] = params.end_stop_stiffness_Nm_per_rad
+    row[Par.CEND] = params.end_stop_damping_Nms_per_rad
+    row[Par.TABLE] = table_row
+    row[Par.TABLE_DPHI] = params.stroke_angle_rad / (TABLE_POINTS - 1)
     if design is not None and params.spring_model == "vrd":
-        row[K.P_TABLE_DPHI] = design.phi_grid[1] - design.phi_grid[0]
+        row[Par.TABLE_DPHI] = design.phi_grid[1] - design.phi_grid[0]
     return row
 
 
@@ -110,21 +111,23 @@ def initial_state(params: LanderParams) -> np.ndarray:
     at zero torque), so the leg is at rest at varphi = 0 and the foot touches the ground when
     the hinge is at s sin(-theta_0).
     """
-    y_touch = -params.leg_length_m * math.sin(params.rest_angle_rad)
-    return np.array([y_touch, -params.touchdown_speed_m_s, 0.0, 0.0])
+    state = np.zeros(len(State))
+    state[State.Y] = -params.leg_length_m * math.sin(params.rest_angle_rad)
+    state[State.VY] = -params.touchdown_speed_m_s
+    return state
 
 
 def initial_acc(state: np.ndarray | None = None) -> np.ndarray:
     """A fresh accumulator row (metrics running maxima start at -inf where that matters)."""
     acc = np.zeros(K.N_ACC)
-    acc[K.A_PEAK_DEC] = -np.inf
-    acc[K.A_PEAK_DEC_STROKE] = -np.inf
-    acc[K.A_PEAK_SF] = -np.inf
-    acc[K.A_T_BOTTOM] = -1.0
-    acc[K.A_Y_MIN] = np.inf if state is None else state[0]
-    acc[K.A_Y_INV] = np.nan
-    acc[K.A_T_INV] = np.nan
-    acc[K.A_Y_MAX_POST] = -np.inf
+    acc[Acc.PEAK_DEC] = -np.inf
+    acc[Acc.PEAK_DEC_STROKE] = -np.inf
+    acc[Acc.PEAK_SF] = -np.inf
+    acc[Acc.T_BOTTOM] = -1.0
+    acc[Acc.Y_MIN] = np.inf if state is None else state[State.Y]
+    acc[Acc.Y_INV] = np.nan
+    acc[Acc.T_INV] = np.nan
+    acc[Acc.Y_MAX_POST] = -np.inf
     return acc
 
 

@@ -1,10 +1,18 @@
 """A tight-tolerance reference solution of the same model with scipy's ``solve_ivp``.
 
-It integrates the continuous equations of motion (the same forces as the kernel, through the
-kernel's compiled force function) with an adaptive Dormand-Prince 8(5,3) scheme, with the
-dissipated energies and E_d carried as extra states and the inversion point located by an event.
-Friction is the continuous regularised Coulomb law ``-mu F_n sat(x_P' / v_tol)`` that the kernel
-applies implicitly. The ratchet (an impulsive constraint) is not part of the reference.
+It integrates the continuous equations of motion with an adaptive Dormand-Prince 8(5,3) scheme,
+with the dissipated energies and E_d carried as extra states and the inversion point located by an
+event. The ratchet (an impulsive constraint) is not part of the reference.
+
+What it shares with the kernel, and what it does not: the model itself is shared. The forces come
+from the kernel's compiled force function and the constitutive laws of :mod:`.laws` (friction is
+``laws.coulomb_friction`` in its continuous limit, ``-mu F_n sat(x_P' / v_tol)``, which the kernel
+applies implicitly), so the reference checks the integrator, not the laws (the exact-mechanics
+tests and the MuJoCo cross-validation, which writes its forces itself, check those). Everything
+the integrator does is independent here: the time stepping, the half-step velocities, the implicit
+damping and friction, the inversion point (an event instead of a sign change), the energy ledger
+(each dissipated power integrated as an ODE state, written from the forces instead of the kernel's
+mean-velocity work) and the metrics' extremes (from dense samples).
 
 Used by the tests and by ``experiments.bench_physics`` to validate and time the integrator.
 """
@@ -12,12 +20,16 @@ Used by the tests and by ``experiments.bench_physics`` to validate and time the 
 from __future__ import annotations
 
 import math
+from enum import auto
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..params import LanderParams
 from . import kernel as K
+from . import laws
+from .kernel import Acc, Par, State
+from .layout import Layout
 from .metrics import DropMetrics
 from .model import TableSet, initial_state, pack
 
@@ -36,36 +48,67 @@ class ReferenceResult:
         self.nfev: int = nfev
 
 
+class _X(Layout):
+    """The reference's ODE state: the lander's state, then the integrated dissipated energies
+    and E_d [J]."""
+
+    Y = auto()
+    VY = auto()
+    PHI = auto()
+    VPHI = auto()
+    W_HINGE = auto()
+    W_GROUND = auto()
+    W_FRICTION = auto()
+    W_STOP = auto()
+    ED = auto()
+
+
+_N_STATE = len(State)
+assert all(_X[m.name] == m for m in State)  # the ODE state starts with the lander's state
+
+
 def _rhs_factory(row: np.ndarray, tables: np.ndarray, c_hinge: float):
     p = row
-    s = p[K.P_S]
-    mu = p[K.P_MU]
-    vtol = p[K.P_VTOL]
-    kgd = p[K.P_KGD]
-    kend = p[K.P_KEND]
-    forces = K._forces
+    s = p[Par.S]
+    mu = p[Par.MU]
+    vtol = p[Par.VTOL]
+    kgd = p[Par.KGD]
+    kend = p[Par.KEND]
+    forces = K.forces
+    friction = laws.coulomb_friction.py_func
+    normal_force = laws.ground_normal_force.py_func
 
     def rhs(t, x):
-        y, vy, phi, vphi = x[0], x[1], x[2], x[3]
-        mt, m12, m22, qy, qphi, c11, c12, c22, fk, cg, ks, cs, yp, over, jy, sth, cth = forces(
-            y, vy, phi, vphi, c_hinge, p, tables
-        )
-        vyp = vy + jy * vphi
-        fn = fk - cg * vyp
+        y, vy, phi, vphi = x[_X.Y], x[_X.VY], x[_X.PHI], x[_X.VPHI]
+        f, cth, sth = forces(y, vy, phi, vphi, c_hinge, p, tables)
+        vyp = vy + f.jy * vphi
+        fn = normal_force(f.fk, f.cg, vyp)
         jx = -s * sth
         vxp = jx * vphi
-        ft = -mu * fn * max(-1.0, min(1.0, vxp / vtol)) if fn > 0.0 else 0.0
-        qy_t = qy - (c11 * vy + c12 * vphi)
-        qphi_t = qphi - (c12 * vy + c22 * vphi) + jx * ft
-        det = mt * m22 - m12 * m12
-        ay = (m22 * qy_t - m12 * qphi_t) / det
-        aphi = (mt * qphi_t - m12 * qy_t) / det
+        ft = friction(mu * fn, vxp, vtol, 0.0)  # (the continuous law: no step)
+        qy_t = f.qy - (f.c11 * vy + f.c12 * vphi)
+        qphi_t = f.qphi - (f.c12 * vy + f.c22 * vphi) + jx * ft
+        det = f.m11 * f.m22 - f.m12 * f.m12
+        ay = (f.m22 * qy_t - f.m12 * qphi_t) / det
+        aphi = (f.m11 * qphi_t - f.m12 * qy_t) / det
         w_hinge = c_hinge * vphi * vphi
-        w_stop = (ks + cs * vphi - kend * over) * vphi if over > 0.0 else 0.0
+        over = f.over
+        w_stop = (f.ks + f.cs * vphi - kend * over) * vphi if over > 0.0 else 0.0
+        yp = f.yp
         w_ground = -(fn - kgd * (-yp)) * vyp if yp < 0.0 else 0.0
         w_fric = -ft * vxp
         e_d = -fn * vy
-        return [vy, ay, vphi, aphi, w_hinge, w_ground, w_fric, w_stop, e_d]
+        dx = np.empty(len(_X))
+        dx[_X.Y] = vy
+        dx[_X.VY] = ay
+        dx[_X.PHI] = vphi
+        dx[_X.VPHI] = aphi
+        dx[_X.W_HINGE] = w_hinge
+        dx[_X.W_GROUND] = w_ground
+        dx[_X.W_FRICTION] = w_fric
+        dx[_X.W_STOP] = w_stop
+        dx[_X.ED] = e_d
+        return dx
 
     return rhs
 
@@ -86,10 +129,11 @@ def reference_drop(
     row = pack(params, tables)
     c_hinge = params.effective_hinge_damping
     rhs = _rhs_factory(row, tables.array, c_hinge)
-    x0 = np.concatenate([initial_state(params), np.zeros(5)])
+    x0 = np.zeros(len(_X))
+    x0[:_N_STATE] = initial_state(params)
 
     def inversion(t, x):
-        return x[1]
+        return x[_X.VY]
 
     inversion.direction = 1.0
     sol = solve_ivp(
@@ -106,49 +150,53 @@ def reference_drop(
         raise RuntimeError(f"reference solver failed: {sol.message}")
     t = np.arange(0.0, duration_s, sample_dt)
     x = sol.sol(t)
-    states = np.ascontiguousarray(x[:4].T)
+    states = np.ascontiguousarray(x[:_N_STATE].T)
+    y_s, phi_s = states[:, State.Y], states[:, State.PHI]
     # accelerations of the continuous model at the samples (friction included)
-    acc = np.array([rhs(ti, xi)[1] for ti, xi in zip(t, x.T)]) if params.ground_friction > 0 else None
-    if acc is None:
+    if params.ground_friction > 0:
+        acc = np.array([rhs(ti, xi)[_X.VY] for ti, xi in zip(t, x.T)])
+    else:
         out = np.empty((t.size, 3))
         rows = np.broadcast_to(row, (t.size, row.size)).copy()
         K.accelerations_batch(states, rows, tables.array, np.full(t.size, c_hinge), out)
-        acc = out[:, 0]
+        acc = out[:, 0]  # y''
+
 
     # metrics through the same builder as the kernel, from an equivalent accumulator row
     a = np.zeros(K.N_ACC)
-    a[K.A_T] = duration_s
-    a[K.A_PEAK_DEC] = acc.max()
-    a[K.A_PEAK_SF] = acc.max() + params.gravity_m_s2
-    a[K.A_Y_MIN] = states[:, 0].min()
-    a[K.A_PHI_MAX] = states[:, 2].max()
-    a[K.A_BOTTOMED] = float(a[K.A_PHI_MAX] > params.stroke_angle_rad)
-    a[K.A_T_BOTTOM] = -1.0
-    a[K.A_CRASHED] = float(a[K.A_Y_MIN] <= 0.0)
-    a[K.A_W_HINGE], a[K.A_W_GROUND], a[K.A_W_FRICTION], a[K.A_W_STOP] = sol.y[4:8, -1]
+    a[Acc.T] = duration_s
+    a[Acc.PEAK_DEC] = acc.max()
+    a[Acc.PEAK_SF] = acc.max() + params.gravity_m_s2
+    a[Acc.Y_MIN] = y_s.min()
+    a[Acc.PHI_MAX] = phi_s.max()
+    a[Acc.BOTTOMED] = float(a[Acc.PHI_MAX] > params.stroke_angle_rad)
+    a[Acc.T_BOTTOM] = -1.0
+    a[Acc.CRASHED] = float(a[Acc.Y_MIN] <= 0.0)
+    for name in ("W_HINGE", "W_GROUND", "W_FRICTION", "W_STOP"):
+        a[Acc[name]] = sol.y[_X[name], -1]
     if sol.t_events[0].size:
         t_inv = float(sol.t_events[0][0])
         x_inv = sol.y_events[0][0]
-        a[K.A_INVERTED] = 1.0
-        a[K.A_T_INV] = t_inv
-        a[K.A_Y_INV] = x_inv[0]
-        a[K.A_ED] = x_inv[8]
+        a[Acc.INVERTED] = 1.0
+        a[Acc.T_INV] = t_inv
+        a[Acc.Y_INV] = x_inv[_X.Y]
+        a[Acc.ED] = x_inv[_X.ED]
         before = t <= t_inv
-        a[K.A_PEAK_DEC_STROKE] = acc[before].max()
-        a[K.A_Y_MAX_POST] = max(states[~before, 0].max(initial=-math.inf), x_inv[0])
-        yp_after = states[~before, 0] + params.leg_length_m * np.sin(
-            params.rest_angle_rad + states[~before, 2]
+        a[Acc.PEAK_DEC_STROKE] = acc[before].max()
+        a[Acc.Y_MAX_POST] = max(y_s[~before].max(initial=-math.inf), x_inv[_X.Y])
+        yp_after = y_s[~before] + params.leg_length_m * np.sin(
+            params.rest_angle_rad + phi_s[~before]
         )
-        a[K.A_LIFTOFF] = float(np.any(yp_after > 0.0))
+        a[Acc.LIFTOFF] = float(np.any(yp_after > 0.0))
     else:
-        a[K.A_PEAK_DEC_STROKE] = acc.max()
-    over = np.flatnonzero(states[:, 2] > params.stroke_angle_rad)
+        a[Acc.PEAK_DEC_STROKE] = acc.max()
+    over = np.flatnonzero(phi_s > params.stroke_angle_rad)
     if over.size:
-        a[K.A_T_BOTTOM] = t[over[0]]
-    a[K.A_PEAK_FN] = np.nan
+        a[Acc.T_BOTTOM] = t[over[0]]
+    a[Acc.PEAK_FN] = np.nan
 
-    e_out = np.empty((2, 3))
-    two = np.stack([initial_state(params), sol.y[:4, -1]])
+    e_out = np.empty((2, len(K.Energy)))
+    two = np.stack([initial_state(params), sol.y[:_N_STATE, -1]])
     K.energy_batch(two, np.stack([row, row]), tables.array, np.full(2, c_hinge), 0.0, e_out)
     e0, e1 = e_out.sum(1)
     metrics = metrics_from_acc(params, a, initial_state(params), float(e0), float(e1))
