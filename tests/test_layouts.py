@@ -1,6 +1,7 @@
 """The named row layouts: every metric lands under its own name, every accumulator is carried."""
 
 import dataclasses
+import inspect
 import math
 
 import numpy as np
@@ -78,12 +79,17 @@ def test_each_metric_carries_its_own_accumulator():
 
 
 def test_the_block_carries_every_accumulator():
-    """Each accumulator column is read into the SIMD block and written back, or is one the call
-    computes itself; a new column without a scratch row would otherwise be silently dropped."""
-    carried = {Acc(col) for col, _ in K._CARRIED}
-    written = {Acc(col) for col, _ in K._WRITTEN}
-    assert carried | written | {Acc.PEAK_SF, Acc.NONFINITE} == set(Acc)
-    assert all(K._Row(row).name == Acc(col).name for col, row in K._CARRIED + K._WRITTEN)
+    """Each accumulator column is read into the SIMD block and written back by name, or is one
+    the call computes itself; a new column left out would otherwise be silently dropped."""
+    load = inspect.getsource(K._load_accumulators.py_func)
+    store = inspect.getsource(K._store_accumulators.py_func)
+    computed = {Acc.PEAK_SF, Acc.NONFINITE}  # from the peak and g; from the state
+    for col in set(Acc) - computed:
+        if col not in (Acc.COS_TH, Acc.SIN_TH):  # (computed from the state at the start)
+            assert f"sc[_Row.{col.name}, j] = acc[i, Acc.{col.name}]" in load, col
+        assert f"acc[i, Acc.{col.name}] = sc[_Row.{col.name}, j]" in store, col
+    assert len(load.splitlines()) - 2 == len(Acc) - len(computed) - 2
+    assert len(store.splitlines()) - 2 == len(Acc) - len(computed)
 
 
 def test_the_former_flat_names_still_resolve():

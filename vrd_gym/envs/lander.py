@@ -27,6 +27,9 @@ from ._config import (
 from .domain import DomainSpec
 from .render import HumanViewer, LanderRenderer
 
+# the row columns a step reads, as plain ints (an enum member's lookup costs ~0.1 us a step)
+_STATUS, _TERM, _TRUNC = int(S.EnvRow.STATUS), int(S.EnvRow.TERM), int(S.EnvRow.TRUNC)
+
 __all__ = ["VRDLanderEnv"]
 
 _FLOAT_ACTIONS = (np.dtype(np.float32), np.dtype(np.float64))
@@ -333,10 +336,10 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = np.empty(self._obs_dim, np.float32)
         reward = S.step_one(self._state, self._acc, self._prow, self._tables, self._f, action, obs)
         row = self._row
-        if row[S.EnvRow.STATUS] != 0.0:
+        if row[_STATUS] != 0.0:
             self._raise_status()
-        terminated = row[S.EnvRow.TERM] != 0.0
-        truncated = row[S.EnvRow.TRUNC] != 0.0
+        terminated = row[_TERM] != 0.0
+        truncated = row[_TRUNC] != 0.0
         if self._noise is not None:
             self.config.add_noise(obs, self.np_random)
         if self.render_mode == "human":

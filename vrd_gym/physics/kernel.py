@@ -368,13 +368,64 @@ class _Row(Layout):
 
 
 _N_ROWS = len(_Row)
-#: (accumulator column, scratch row) of the accumulators a call reads in and writes back
-_CARRIED = tuple(
-    (int(Acc[r.name]), int(r)) for r in _Row
-    if r.name in Acc.__members__ and r not in (_Row.COS_TH, _Row.SIN_TH)
-)
-#: ... and of those it only writes back (the call computes them from the state)
-_WRITTEN = ((int(Acc.COS_TH), int(_Row.COS_TH)), (int(Acc.SIN_TH), int(_Row.SIN_TH)))
+
+
+# The accumulators a call carries: read into the block, and written back with the two it computes
+# itself (cos and sin of the leg angle); written out by name, because a loop over a table of
+# column pairs costs each call ~50 ns. A test checks that these name every accumulator.
+@nb.njit(**INLINE)
+def _load_accumulators(sc, j, acc, i):
+    sc[_Row.T, j] = acc[i, Acc.T]
+    sc[_Row.PEAK_DEC, j] = acc[i, Acc.PEAK_DEC]
+    sc[_Row.PEAK_DEC_STROKE, j] = acc[i, Acc.PEAK_DEC_STROKE]
+    sc[_Row.PEAK_FN, j] = acc[i, Acc.PEAK_FN]
+    sc[_Row.INVERTED, j] = acc[i, Acc.INVERTED]
+    sc[_Row.ED, j] = acc[i, Acc.ED]
+    sc[_Row.W_HINGE, j] = acc[i, Acc.W_HINGE]
+    sc[_Row.W_GROUND, j] = acc[i, Acc.W_GROUND]
+    sc[_Row.W_FRICTION, j] = acc[i, Acc.W_FRICTION]
+    sc[_Row.W_STOP, j] = acc[i, Acc.W_STOP]
+    sc[_Row.W_RATCHET, j] = acc[i, Acc.W_RATCHET]
+    sc[_Row.PHI_MAX, j] = acc[i, Acc.PHI_MAX]
+    sc[_Row.Y_MAX_POST, j] = acc[i, Acc.Y_MAX_POST]
+    sc[_Row.Y_MIN, j] = acc[i, Acc.Y_MIN]
+    sc[_Row.LIFTOFF, j] = acc[i, Acc.LIFTOFF]
+    sc[_Row.ACC, j] = acc[i, Acc.ACC]
+    sc[_Row.FN, j] = acc[i, Acc.FN]
+    sc[_Row.T_INV, j] = acc[i, Acc.T_INV]
+    sc[_Row.Y_INV, j] = acc[i, Acc.Y_INV]
+    sc[_Row.BOTTOMED, j] = acc[i, Acc.BOTTOMED]
+    sc[_Row.T_BOTTOM, j] = acc[i, Acc.T_BOTTOM]
+    sc[_Row.CRASHED, j] = acc[i, Acc.CRASHED]
+
+
+@nb.njit(**INLINE)
+def _store_accumulators(acc, i, sc, j):
+    acc[i, Acc.T] = sc[_Row.T, j]
+    acc[i, Acc.PEAK_DEC] = sc[_Row.PEAK_DEC, j]
+    acc[i, Acc.PEAK_DEC_STROKE] = sc[_Row.PEAK_DEC_STROKE, j]
+    acc[i, Acc.PEAK_FN] = sc[_Row.PEAK_FN, j]
+    acc[i, Acc.INVERTED] = sc[_Row.INVERTED, j]
+    acc[i, Acc.ED] = sc[_Row.ED, j]
+    acc[i, Acc.W_HINGE] = sc[_Row.W_HINGE, j]
+    acc[i, Acc.W_GROUND] = sc[_Row.W_GROUND, j]
+    acc[i, Acc.W_FRICTION] = sc[_Row.W_FRICTION, j]
+    acc[i, Acc.W_STOP] = sc[_Row.W_STOP, j]
+    acc[i, Acc.W_RATCHET] = sc[_Row.W_RATCHET, j]
+    acc[i, Acc.PHI_MAX] = sc[_Row.PHI_MAX, j]
+    acc[i, Acc.Y_MAX_POST] = sc[_Row.Y_MAX_POST, j]
+    acc[i, Acc.Y_MIN] = sc[_Row.Y_MIN, j]
+    acc[i, Acc.LIFTOFF] = sc[_Row.LIFTOFF, j]
+    acc[i, Acc.ACC] = sc[_Row.ACC, j]
+    acc[i, Acc.FN] = sc[_Row.FN, j]
+    acc[i, Acc.T_INV] = sc[_Row.T_INV, j]
+    acc[i, Acc.Y_INV] = sc[_Row.Y_INV, j]
+    acc[i, Acc.BOTTOMED] = sc[_Row.BOTTOMED, j]
+    acc[i, Acc.T_BOTTOM] = sc[_Row.T_BOTTOM, j]
+    acc[i, Acc.CRASHED] = sc[_Row.CRASHED, j]
+    acc[i, Acc.COS_TH] = sc[_Row.COS_TH, j]
+    acc[i, Acc.SIN_TH] = sc[_Row.SIN_TH, j]
+
 
 #: What the first half of a substep hands to the second: the velocities after the implicit
 #: solve and friction, the ground's normal and friction forces, the contact terms.
@@ -401,21 +452,18 @@ def _load_mid_step(sc, j):
 
 
 @nb.njit(**INLINE)
-def _track_state(sc, j):
-    """The metrics of lander ``j``'s current state (extremes, flags, the first bottom-out).
+def _track_state(sc, j, y, phi, t, yp, inverted):
+    """The metrics of lander ``j``'s current state (``y``, ``phi`` at time ``t``, foot height
+    ``yp``): extremes, flags, the first bottom-out.
 
     Each update is idempotent, so doing it at the start of every substep, and once more after
     the last, counts every state once. Selects only (the substep loop inlines it)."""
-    y = sc[_Row.Y, j]
-    phi = sc[_Row.PHI, j]
-    inverted = sc[_Row.INVERTED, j] != 0.0
-    yp = y + sc[_Row.S, j] * sc[_Row.SIN_TH, j]  # foot height
     sc[_Row.Y_MAX_POST, j] = (y if inverted and y > sc[_Row.Y_MAX_POST, j]
                               else sc[_Row.Y_MAX_POST, j])
     sc[_Row.LIFTOFF, j] = 1.0 if inverted and yp > 0.0 else sc[_Row.LIFTOFF, j]
     sc[_Row.PHI_MAX, j] = phi if phi > sc[_Row.PHI_MAX, j] else sc[_Row.PHI_MAX, j]
     first_bottom = phi > sc[_Row.PHI_END, j] and sc[_Row.BOTTOMED, j] == 0.0
-    sc[_Row.T_BOTTOM, j] = sc[_Row.T, j] if first_bottom else sc[_Row.T_BOTTOM, j]
+    sc[_Row.T_BOTTOM, j] = t if first_bottom else sc[_Row.T_BOTTOM, j]
     sc[_Row.BOTTOMED, j] = 1.0 if first_bottom else sc[_Row.BOTTOMED, j]
     sc[_Row.Y_MIN, j] = y if y < sc[_Row.Y_MIN, j] else sc[_Row.Y_MIN, j]
     sc[_Row.CRASHED, j] = 1.0 if y <= 0.0 else sc[_Row.CRASHED, j]
@@ -445,8 +493,7 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
         sc[R.VY, j] = state[i, State.VY]
         sc[R.PHI, j] = state[i, State.PHI]
         sc[R.VPHI, j] = state[i, State.VPHI]
-        for col, row in _CARRIED:
-            sc[row, j] = acc[i, col]
+        _load_accumulators(sc, j, acc, i)
         ml = params[i, Par.ML]
         a = params[i, Par.A]
         mt = params[i, Par.MC] + ml
@@ -503,7 +550,6 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
                                              laws.preload_torque(phi, sc[R.PRE, j], sc[R.F, j]),
                                              sc[R.DRUM, j])
         for j in range(m):
-            _track_state(sc, j)  # the state the previous substep reached
             y = sc[R.Y, j]
             vy = sc[R.VY, j]
             phi = sc[R.PHI, j]
@@ -516,6 +562,8 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
                 sc[R.MLGA, j], sc[R.MTG, j], s, sc[R.MT, j], sc[R.M22, j], sc[R.KGD, j],
                 sc[R.CGD, j], sc[R.PHI_END, j], sc[R.KEND, j], sc[R.CEND, j],
             )
+            # the metrics of the state the previous substep reached
+            _track_state(sc, j, y, phi, sc[R.T, j], fr.yp, sc[R.INVERTED, j] != 0.0)
             # (M + dt C) v1 = M v + dt Q: damping implicit, everything else explicit
             a11 = fr.m11 + dt * fr.c11
             a12 = fr.m12 + dt * fr.c12
@@ -557,6 +605,8 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             vphi1 = mid.vphi1
             fn = mid.fn
             c_hinge = sc[R.C_HINGE, j]
+            kgd = sc[R.KGD, j]
+            kend = sc[R.KEND, j]
             mt = sc[R.MT, j]
             m22 = sc[R.M22, j]
             m12 = sc[R.MLA, j] * cth
@@ -585,11 +635,11 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             vy_mid = 0.5 * (vy + vy1)
             sc[R.W_HINGE, j] += c_hinge * vphi_damped * vphi_mid * dt
             w_stop = (mid.cs * vphi_damped * vphi_mid * dt if mid.ks > 0.0
-                      else -sc[R.KEND, j] * over * vphi_mid * dt)
+                      else -kend * over * vphi_mid * dt)
             sc[R.W_STOP, j] += w_stop if over > 0.0 else 0.0
             vyp_mid = vy_mid + jy * vphi_mid
             w_ground = (mid.cg * vyp_damped * vyp_mid * dt if mid.fk > 0.0
-                        else -sc[R.KGD, j] * yp * vyp_mid * dt)
+                        else -kgd * yp * vyp_mid * dt)
             sc[R.W_GROUND, j] += w_ground if yp < 0.0 else 0.0
             sc[R.W_FRICTION, j] += -mid.ft * jx * vphi_mid * dt if mid.ft != 0.0 else 0.0
             sc[R.W_RATCHET, j] += -lam * vphi_mid
@@ -636,19 +686,18 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
         i = lo + j
         if (active.size and active[i] == 0) or acc[i, Acc.NONFINITE] != 0.0:
             continue
-        _track_state(sc, j)  # the state the last substep reached
         y = sc[R.Y, j]
         vy = sc[R.VY, j]
         phi = sc[R.PHI, j]
         vphi = sc[R.VPHI, j]
+        # the metrics of the state the last substep reached
+        _track_state(sc, j, y, phi, sc[R.T, j], y + sc[R.S, j] * sc[R.SIN_TH, j],
+                     sc[R.INVERTED, j] != 0.0)
         state[i, State.Y] = y
         state[i, State.VY] = vy
         state[i, State.PHI] = phi
         state[i, State.VPHI] = vphi
-        for col, row in _CARRIED:
-            acc[i, col] = sc[row, j]
-        for col, row in _WRITTEN:
-            acc[i, col] = sc[row, j]
+        _store_accumulators(acc, i, sc, j)
         acc[i, Acc.PEAK_SF] = sc[R.PEAK_DEC, j] + params[i, Par.G]
         if not (math.isfinite(y) and math.isfinite(vy) and math.isfinite(phi)
                 and math.isfinite(vphi)):
