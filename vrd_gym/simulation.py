@@ -17,7 +17,7 @@ import numpy as np
 
 from .params import LanderParams, ParamsCache
 from .physics import kernel as K
-from .physics.kernel import Acc, State
+from .physics.kernel import Acc, Par, State
 from .physics.layout import Layout
 from .physics.metrics import (
     N_DROP_CONSTANTS,
@@ -26,7 +26,7 @@ from .physics.metrics import (
     drop_constants,
     metrics_from_acc,
 )
-from .physics.model import TableSet, initial_acc, initial_state, pack
+from .physics.model import TableSet, drum_design, initial_acc, initial_state, pack_params
 
 __all__ = [
     "DEFAULT_DURATION_S",
@@ -74,6 +74,7 @@ class LanderBatch:
         self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
         self._energy = np.zeros((n, len(K.Energy)))
         self.drop_constants = np.zeros((n, N_DROP_CONSTANTS))  # the metrics' per-drop constants
+        self._table_of = [0] * n  # each lander's row of ``tables`` (acquired, released at reset)
         # what a reset with a LanderParams object gives, so that resetting to a repeated
         # parameter set (a fixed domain) costs a few row copies
         self._touchdown_of = ParamsCache(self._touchdown)
@@ -86,10 +87,15 @@ class LanderBatch:
 
     def reset_one(self, i: int, params: LanderParams) -> None:
         """Put lander ``i`` at its touchdown instant with new parameters."""
-        row, s0, state, acc, energy0, damping, constants = self._touchdown_of(params)
+        row, s0, state, acc, energy0, damping, constants, design = self._touchdown_of(params)
+        # the drum's row now (a cached touchdown's row may have been reused since)
+        table = self.tables.acquire(design)
+        self.tables.release(self._table_of[i])
+        self._table_of[i] = table
         self.params[i] = params
         self.drop_constants[i] = constants
         self.param_rows[i] = row
+        self.param_rows[i, Par.TABLE] = table
         self.state0[i] = s0
         self.state[i] = state
         self.acc[i] = acc
@@ -98,8 +104,9 @@ class LanderBatch:
 
     def _touchdown(self, params: LanderParams) -> tuple:
         """The parameter row, the touchdown state (exact, and as the integrator stores it), the
-        fresh accumulators and the initial energy of a lander with ``params``."""
-        row = pack(params, self.tables)[None, :]
+        fresh accumulators, the initial energy and the drum design of a lander with ``params``."""
+        design = drum_design(params)
+        row = pack_params(params, self.tables.row_for(design))[None, :]
         s0 = initial_state(params)
         state = s0[None, :].copy()
         damping = np.array([params.effective_hinge_damping])
@@ -107,7 +114,7 @@ class LanderBatch:
         K.energy_batch(state, row, self.tables.array, damping, 0.0, energy)
         K.start_leapfrog(state, row, self.tables.array, damping, self.sim_dt)
         return (row[0], s0, state[0], initial_acc(s0), float(energy.sum()),
-                float(damping[0]), drop_constants(params))
+                float(damping[0]), drop_constants(params), design)
 
     def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:
         """Advance every lander by ``n_substeps * sim_dt`` seconds."""

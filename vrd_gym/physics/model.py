@@ -6,6 +6,7 @@ This is the only place that knows both the parameter object and the kernel's row
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 
@@ -15,7 +16,9 @@ from .kernel import Acc, Par, State
 from .synthesis import TABLE_POINTS, VRDDesign, synthesize
 
 __all__ = [
+    "SPARE_TABLES",
     "TableSet",
+    "drum_design",
     "drum_table",
     "initial_acc",
     "initial_state",
@@ -54,25 +57,97 @@ def drum_table(design: VRDDesign) -> np.ndarray:
     return np.stack([torque, cumulative])
 
 
-class TableSet:
-    """The drum tables of a batch, one row per distinct design (most batches need one)."""
+#: Drum tables a :class:`TableSet` keeps for designs no lander uses any more, so that a design
+#: that comes back (a domain that draws from a few drums) finds its table; beyond this the least
+#: recently released is dropped and its row reused.
+SPARE_TABLES = 64
 
-    def __init__(self) -> None:
-        self._rows: list[np.ndarray] = [np.zeros((2, TABLE_POINTS))]
-        self._index: dict[int, int] = {}
-        self._designs: list[VRDDesign] = []  # keeps ids alive
-        self.array = np.stack(self._rows)
+
+class TableSet:
+    """The drum tables of a batch, one row of ``array`` per design in use (most batches need one).
+
+    Row 0 is the no-drum row of the other spring models. A batch whose landers change designs
+    (a domain that draws a drum parameter) *acquires* the row of a lander's new design and
+    *releases* the old one: a row no lander uses stays cached for :data:`SPARE_TABLES` releases
+    and is then reused, so the set holds at most (landers + SPARE_TABLES + 1) rows however many
+    designs pass through it. ``array`` grows in place by doubling (read it at each kernel call).
+    Rows registered with :meth:`row_for` alone, without :meth:`acquire`, count as released.
+    """
+
+    def __init__(self, spare: int = SPARE_TABLES) -> None:
+        if int(spare) < 1:
+            raise ValueError(f"spare = {spare!r} is outside its valid range [1, inf)")
+        self.spare = int(spare)
+        self.array = np.zeros((2, 2, TABLE_POINTS))  # rows 0 (no drum) and one free
+        self._n_rows = 1
+        self._row_of: dict[int, int] = {}  # id(design) -> row
+        self._design: list[VRDDesign | None] = [None, None]  # keeps each id alive while it has a row
+        self._users = [1, 0]  # landers holding each row (row 0 is never released)
+        self._released: OrderedDict[int, None] = OrderedDict()  # unused rows, oldest first
+        self._free: list[int] = []  # rows to reuse
+
+    @property
+    def n_designs(self) -> int:
+        """Drum tables held (those in use and the spare ones)."""
+        return len(self._row_of)
 
     def row_for(self, design: VRDDesign | None) -> int:
+        """The row of ``design``'s table (registered if new); 0 for no drum. A row no lander
+        has acquired stays valid for at least the next ``spare`` registrations."""
         if design is None:
             return 0
-        key = id(design)
-        if key not in self._index:
-            self._designs.append(design)
-            self._rows.append(drum_table(design))
-            self._index[key] = len(self._rows) - 1
-            self.array = np.stack(self._rows)
-        return self._index[key]
+        row = self._register(design)
+        if self._users[row] == 0:
+            self._released[row] = None
+            self._released.move_to_end(row)  # the most recently used
+            self._drop_spare()
+        return row
+
+    def acquire(self, design: VRDDesign | None) -> int:
+        """The row of ``design``'s table, held for one more user until :meth:`release`."""
+        if design is None:
+            return 0
+        row = self._register(design)
+        self._users[row] += 1
+        self._released.pop(row, None)
+        return row
+
+    def release(self, row: int) -> None:
+        """One user fewer of ``row`` (one that :meth:`acquire` gave)."""
+        if row == 0:
+            return
+        self._users[row] -= 1
+        if self._users[row] == 0:
+            self._released[row] = None
+            self._drop_spare()
+
+    def _register(self, design: VRDDesign) -> int:
+        row = self._row_of.get(id(design))
+        if row is None:
+            row = self._new_row()
+            self.array[row] = drum_table(design)
+            self._design[row] = design
+            self._row_of[id(design)] = row
+        return row
+
+    def _new_row(self) -> int:
+        if self._free:
+            return self._free.pop()
+        if self._n_rows == self.array.shape[0]:
+            grown = np.zeros((2 * self._n_rows, *self.array.shape[1:]))
+            grown[: self._n_rows] = self.array
+            self.array = grown
+            self._design.extend([None] * self._n_rows)
+            self._users.extend([0] * self._n_rows)
+        self._n_rows += 1
+        return self._n_rows - 1
+
+    def _drop_spare(self) -> None:
+        while len(self._released) > self.spare:
+            row, _ = self._released.popitem(last=False)
+            del self._row_of[id(self._design[row])]
+            self._design[row] = None
+            self._free.append(row)
 
 
 def pack_params(params: LanderParams, table_row: int = 0) -> np.ndarray:
@@ -131,7 +206,11 @@ def initial_acc(state: np.ndarray | None = None) -> np.ndarray:
     return acc
 
 
+def drum_design(params: LanderParams) -> VRDDesign | None:
+    """The synthesised drum whose table the kernel reads for ``params`` (None: no table)."""
+    return synthesize(params) if params.spring_model == "vrd" else None
+
+
 def pack(params: LanderParams, tables: TableSet) -> np.ndarray:
     """The parameter row for ``params``, registering its drum in ``tables`` when it has one."""
-    design = synthesize(params) if params.spring_model == "vrd" else None
-    return pack_params(params, tables.row_for(design))
+    return pack_params(params, tables.row_for(drum_design(params)))
