@@ -8,43 +8,53 @@
    setting) and at the default ``sim_dt`` (the core's 5e-5 s: twenty substeps).
 2. The native ``VRDLanderVectorEnv`` against ``CartPoleVectorEnv`` (both through
    ``gymnasium.make_vec`` with ``vectorization_mode="vector_entry_point"``) at N = 16, 256 and
-   1024, serial and multi-threaded, ten substeps per step, timed twice: from reset (a warm-up
-   pass, then the timed passes of ``max(100, 32000 // N)`` steps; the landers' first episodes end
-   after about 350 steps, so at N = 1024 the first two passes see none end) and in the steady
-   state after ``STEADY_WARMUP_STEPS`` steps, where episodes end, their infos are built and the
-   sub-environments reset (CartPole's episodes, about 20 random steps, end all the time in both).
-3. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
-   with a warm compile cache (the first child process warms it).
+   1024, ten substeps per step, with the env's three ways of stepping: ``serial``
+   (``parallel=False``), ``threads`` (``parallel=True``) and ``default`` (``parallel=None``:
+   from 128 landers on, whichever of the two is faster at the time). Timed twice: from reset (a
+   warm-up pass, then the timed passes of ``max(100, 32000 // N)`` steps; the landers' first
+   episodes end after about 350 steps, so at N = 1024 the first two passes see none end) and in
+   the steady state after ``STEADY_WARMUP_STEPS`` steps, where episodes end, their infos are
+   built and the sub-environments reset (CartPole's episodes, about 20 random steps, end all
+   the time in both).
+3. The same at the largest N with a busy process (a Python loop the benchmark starts and stops
+   itself) taking one core: the machine under load.
+4. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
+   with a warm compile cache (the first child process warms it); with ``--cold``, also with an
+   empty compile cache, and the first ``make_vec`` step after it.
 
 Ratios are the lander's steps per second over CartPole's (> 1: the lander is faster). Every
 figure is the best of ``--repeats`` timings, so that background load shows up as little as
 possible, and the timings of the environments compared are taken in turn (CartPole, the lander
-serial, the lander threaded, CartPole, ...), so that a slow spell of the machine hits all alike. Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024 (both
-timings are printed); first step < 1 s.
+serial, threaded, default, CartPole, ...), so that a slow spell of the machine hits all alike.
+Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024 (every timing is
+printed); first step < 1 s; under load the default no slower than serial.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import gymnasium as gym
-import numba
 
 import vrd_gym
 from vrd_gym import ENV_ID
-
+from vrd_gym.physics.threads import available_threads
 
 TEN_SUBSTEPS_SIM_DT = 1e-4  # with the default ctrl_dt of 1 ms
 #: Steps from reset before the steady-state timing: the landers' episodes (a few hundred steps
 #: with random actions) have ended and restarted, so resets and episode infos are in the mix.
 STEADY_WARMUP_STEPS = 1500
-
+#: The lander's ways of stepping a vector env: name -> its ``parallel`` argument.
+STEPPING = {"serial": False, "threads": True, "default": None}
+_COLUMN = {"serial": "serial", "threads": "parallel", "default": "default"}  # result key names
 
 
 class _Timed:
@@ -106,6 +116,18 @@ def vector_timed(env_id: str, n: int, calls: int, warmup: int, **kwargs) -> _Tim
     return t
 
 
+@contextlib.contextmanager
+def busy_process():
+    """A Python process spinning on one core while the block runs (started and stopped here)."""
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)  # let it take its core
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
+
+
 _FIRST_STEP = """
 import time
 t0 = time.perf_counter()
@@ -114,29 +136,70 @@ import vrd_gym
 env = gym.make("vrd_gym/VRDLander-v0")
 env.reset(seed=0)
 env.step(env.action_space.sample())
-print(time.perf_counter() - t0)
+t1 = time.perf_counter()
+envs = gym.make_vec("vrd_gym/VRDLander-v0", num_envs=256, vectorization_mode="vector_entry_point")
+envs.reset(seed=0)
+envs.step(envs.action_space.sample())
+print(t1 - t0, time.perf_counter() - t1)
 """
 
 
-def first_step_seconds(tries: int = 3) -> tuple[float, float]:
-    """(in-process seconds from before the imports, wall seconds of the whole process)."""
+def first_step_seconds(tries: int = 3) -> tuple[float, float, float]:
+    """(in-process seconds from before the imports to the first step, wall seconds of the
+    whole process, seconds of the first ``make_vec`` step after it), the best of ``tries``
+    with a warm compile cache (the first child process warms it)."""
     subprocess.run([sys.executable, "-c", _FIRST_STEP], check=True, capture_output=True)
-    inner, wall = [], []
+    inner, wall, vec = [], [], []
     for _ in range(tries):
         t0 = time.perf_counter()
         out = subprocess.run([sys.executable, "-c", _FIRST_STEP], check=True,
                              capture_output=True, text=True)
         wall.append(time.perf_counter() - t0)
-        inner.append(float(out.stdout.strip().splitlines()[-1]))
-    return min(inner), min(wall)
+        first, vector = out.stdout.strip().splitlines()[-1].split()
+        inner.append(float(first))
+        vec.append(float(vector))
+    return min(inner), min(wall), min(vec)
+
+
+def cold_first_step_seconds() -> tuple[float, float]:
+    """(import + make + reset + first step, then the first ``make_vec`` step) [s] in a fresh
+    process with an empty compile cache: everything compiled on the way."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = subprocess.run([sys.executable, "-c", _FIRST_STEP], check=True,
+                             capture_output=True, text=True, env=env)
+    first, vector = out.stdout.strip().splitlines()[-1].split()
+    return float(first), float(vector)
+
+
+def vector_rows(n: int, repeats: int, steady_warmup: int) -> dict:
+    """The vector timings at ``n`` landers: CartPole and each way of stepping, both windows."""
+    calls = max(100, 32_000 // n)
+    row: dict = {}
+    for label, warmup in (("", 0), ("steady_", steady_warmup)):
+        timed = [vector_timed("CartPole-v1", n, calls, warmup)] + [
+            vector_timed(ENV_ID, n, calls, warmup, sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=parallel)
+            for parallel in STEPPING.values()
+        ]
+        speeds = [t.steps_per_s(sec) for t, sec in zip(timed, interleaved_best(timed, repeats))]
+        for t in timed:
+            t.env.close()
+        cart = speeds[0]
+        row[f"{label}cartpole_steps_per_s"] = cart
+        for name, speed in zip(STEPPING, speeds[1:]):
+            row[f"{label}vrd_{_COLUMN[name]}_steps_per_s"] = speed
+            row[f"{label}ratio_{_COLUMN[name]}"] = speed / cart
+        row[f"{label}ratio_best"] = max(speeds[1:]) / cart
+    return row
 
 
 def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 256, 1024),
-        steady_warmup: int = STEADY_WARMUP_STEPS, first_step_tries: int = 3) -> dict:
+        steady_warmup: int = STEADY_WARMUP_STEPS, first_step_tries: int = 3,
+        loaded_sizes: tuple[int, ...] | None = None, cold: bool = False) -> dict:
     out: dict = {
         "gymnasium": gym.__version__,
         "vrd_gym": vrd_gym.__version__,
-        "numba_threads": numba.get_num_threads(),
+        "threads": available_threads(),
         "cpu_count": os.cpu_count(),
         "steps": steps,
     }
@@ -157,71 +220,64 @@ def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 25
     for t in single:
         t.env.close()
     out["steady_warmup_steps"] = steady_warmup
-    vec = {}
-    for n in sizes:
-        calls = max(100, 32_000 // n)
-        row: dict = {}
-        for label, warmup in (("", 0), ("steady_", steady_warmup)):
-            timed = [
-                vector_timed("CartPole-v1", n, calls, warmup),
-                vector_timed(ENV_ID, n, calls, warmup, sim_dt=TEN_SUBSTEPS_SIM_DT,
-                             parallel=False),
-                vector_timed(ENV_ID, n, calls, warmup, sim_dt=TEN_SUBSTEPS_SIM_DT,
-                             parallel=True),
-            ]
-            c, s, p = (t.steps_per_s(sec) for t, sec in
-                       zip(timed, interleaved_best(timed, repeats)))
-            for t in timed:
-                t.env.close()
-            row.update({
-                f"{label}cartpole_steps_per_s": c,
-                f"{label}vrd_serial_steps_per_s": s,
-                f"{label}vrd_parallel_steps_per_s": p,
-                f"{label}ratio_serial": s / c,
-                f"{label}ratio_parallel": p / c,
-                f"{label}ratio_best": max(s, p) / c,
-            })
-        vec[str(n)] = row
-    out["vector"] = vec
-    inner, wall = first_step_seconds(first_step_tries)
+    out["vector"] = {str(n): vector_rows(n, repeats, steady_warmup) for n in sizes}
+    loaded = sizes[-1:] if loaded_sizes is None else loaded_sizes
+    with busy_process():
+        out["loaded"] = {str(n): vector_rows(n, repeats, steady_warmup) for n in loaded}
+    inner, wall, vec = first_step_seconds(first_step_tries)
     out["first_step_s"] = inner
     out["first_step_process_wall_s"] = wall
+    out["first_make_vec_step_s"] = vec
+    if cold:
+        out["cold_first_step_s"], out["cold_first_make_vec_step_s"] = cold_first_step_seconds()
     return out
+
+
+def _print_vector(rows: dict, label: str) -> None:
+    print(f"  {'N':>5} {'CartPoleVectorEnv':>18}" + "".join(f" {'VRD ' + m:>12}" for m in STEPPING)
+          + "".join(f" {'ratio ' + m:>14}" for m in STEPPING))
+    for n, v in rows.items():
+        print(f"  {n:>5} {v[label + 'cartpole_steps_per_s']:>18,.0f}"
+              + "".join(f" {v[f'{label}vrd_{_COLUMN[m]}_steps_per_s']:>12,.0f}" for m in STEPPING)
+              + "".join(f" {v[f'{label}ratio_{_COLUMN[m]}']:>14.2f}" for m in STEPPING))
 
 
 def _print(res: dict) -> None:
     s = res["single"]
     print(f"vrd-gym {res['vrd_gym']}, gymnasium {res['gymnasium']}, "
-          f"{res['numba_threads']} numba threads on {res['cpu_count']} CPUs")
+          f"{res['threads']} threads on {res['cpu_count']} CPUs")
     print(f"\nsingle env through gymnasium.make, {res['steps']} random steps, resets included")
     print(f"  CartPole-v1                         {s['cartpole_steps_per_s']:>12,.0f} steps/s")
     print(f"  VRDLander-v0, 10 substeps per step  {s['vrd_10_substeps_steps_per_s']:>12,.0f} "
           f"steps/s   ratio {s['ratio_10_substeps']:.2f}")
     print(f"  VRDLander-v0, default (20 substeps) {s['vrd_default_substeps_steps_per_s']:>12,.0f} "
           f"steps/s   ratio {s['ratio_default_substeps']:.2f}")
-    print("\nvector env (vector_entry_point), sub-environment steps per second, 10 substeps")
-    for label, title in (("", "from reset (the landers' first episodes end after ~350 steps)"),
-                         ("steady_", f"steady state, after {res['steady_warmup_steps']} steps "
-                                     "(episodes ending and resetting)")):
-        print(f"  {title}")
-        print(f"  {'N':>5} {'CartPoleVectorEnv':>18} {'VRD serial':>12} {'VRD threads':>12}"
-              f" {'ratio serial':>13} {'ratio threads':>14}")
-        for n, v in res["vector"].items():
-            print(f"  {n:>5} {v[label + 'cartpole_steps_per_s']:>18,.0f}"
-                  f" {v[label + 'vrd_serial_steps_per_s']:>12,.0f}"
-                  f" {v[label + 'vrd_parallel_steps_per_s']:>12,.0f}"
-                  f" {v[label + 'ratio_serial']:>13.2f} {v[label + 'ratio_parallel']:>14.2f}")
+    windows = (("", "from reset (the landers' first episodes end after ~350 steps)"),
+               ("steady_", f"steady state, after {res['steady_warmup_steps']} steps "
+                           "(episodes ending and resetting)"))
+    for block, title in (("vector", "idle"), ("loaded", "with a busy process on one core")):
+        print(f"\nvector env (vector_entry_point), {title}: sub-environment steps per second, "
+              "10 substeps; ratio threads = parallel=True, default = parallel=None")
+        for label, window in windows:
+            print(f"  {window}")
+            _print_vector(res[block], label)
     print(f"\nimport + make + reset + first step, fresh process, warm cache: "
-          f"{res['first_step_s']:.2f} s (whole process {res['first_step_process_wall_s']:.2f} s)")
+          f"{res['first_step_s']:.2f} s (whole process {res['first_step_process_wall_s']:.2f} s);"
+          f" then make_vec(256) + reset + first step: {res['first_make_vec_step_s']:.2f} s")
+    if "cold_first_step_s" in res:
+        print(f"the same with an empty compile cache: {res['cold_first_step_s']:.2f} s; then "
+              f"make_vec(256) + reset + first step: {res['cold_first_make_vec_step_s']:.2f} s")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000, help="single-env steps per timing")
     parser.add_argument("--repeats", type=int, default=5, help="timings per figure (best kept)")
+    parser.add_argument("--cold", action="store_true",
+                        help="also time the first steps with an empty compile cache")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
-    res = run(args.steps, args.repeats)
+    res = run(args.steps, args.repeats, cold=args.cold)
     if args.json:
         print(json.dumps(res))
     else:

@@ -63,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(res))
         return 0
     print(f"{res['resets']} resets of VRDLanderEnv(domain={DOMAIN})")
-    print(f"{'resets':>8} {'RSS [MB]':>10} {'reset [ms]':>11} {'drum tables':>12} {'table rows':>11}")
+    print(f"{'resets':>8} {'RSS [MB]':>10} {'reset [ms]':>11} {'drum tables':>12}"
+          f" {'table rows':>11}")
     for r in res["intervals"]:
         print(f"{r['resets']:>8} {r['rss_mb']:>10.1f} {r['mean_reset_ms']:>11.2f}"
               f" {r['drum_tables']:>12} {r['table_rows']:>11}")

@@ -34,14 +34,17 @@ def test_bench_physics_reports_every_figure(capsys):
 def test_bench_env_reports_both_vector_timings(capsys):
     res = bench_env.run(steps=300, repeats=1, sizes=(16,), steady_warmup=20, first_step_tries=1)
     assert positive(res["single"]["ratio_10_substeps"])
-    row = res["vector"]["16"]
-    for prefix in ("", "steady_"):
-        for key in ("cartpole_steps_per_s", "vrd_serial_steps_per_s", "vrd_parallel_steps_per_s"):
-            assert positive(row[prefix + key])
-        assert math.isclose(row[prefix + "ratio_parallel"],
-                            row[prefix + "vrd_parallel_steps_per_s"]
-                            / row[prefix + "cartpole_steps_per_s"])
+    for row in (res["vector"]["16"], res["loaded"]["16"]):  # idle, and with a busy process
+        for prefix in ("", "steady_"):
+            for key in ("cartpole_steps_per_s", "vrd_serial_steps_per_s",
+                        "vrd_parallel_steps_per_s", "vrd_default_steps_per_s"):
+                assert positive(row[prefix + key])
+            assert math.isclose(row[prefix + "ratio_default"],
+                                row[prefix + "vrd_default_steps_per_s"]
+                                / row[prefix + "cartpole_steps_per_s"])
     assert 0.0 < res["first_step_s"] <= res["first_step_process_wall_s"]
+    assert positive(res["first_make_vec_step_s"])
     bench_env._print(res)  # the table prints from the result alone
     out = capsys.readouterr().out
     assert "steady state, after 20 steps" in out and "ratio threads" in out
+    assert "with a busy process" in out

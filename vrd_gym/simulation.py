@@ -27,6 +27,7 @@ from .physics.metrics import (
     metrics_from_acc,
 )
 from .physics.model import TableSet, drum_design, initial_acc, initial_state, pack_params
+from .physics.threads import Stepper
 
 __all__ = [
     "DEFAULT_DURATION_S",
@@ -72,6 +73,9 @@ class LanderBatch:
         self.acc = np.zeros((n, K.N_ACC))
         self.energy0 = np.zeros(n)
         self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
+        self._ctrl = np.zeros((n, len(K.Ctrl)))  # the kernel's control rows
+        self._ctrl[:, K.Ctrl.ACTIVE] = 1.0
+        self.stepper = Stepper()  # one thread or several, whichever is faster (same results)
         self._energy = np.zeros((n, len(K.Energy)))
         self.drop_constants = np.zeros((n, N_DROP_CONSTANTS))  # the metrics' per-drop constants
         self._table_of = [0] * n  # each lander's row of ``tables`` (acquired, released at reset)
@@ -119,16 +123,10 @@ class LanderBatch:
     def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:
         """Advance every lander by ``n_substeps * sim_dt`` seconds."""
         self.damping[:] = damping
-        K.step_batch(
-            self.state,
-            self.acc,
-            self.param_rows,
-            self.tables.array,
-            self.damping,
-            np.ascontiguousarray(ratchet, dtype=np.bool_),
-            int(n_substeps),
-            self.sim_dt,
-        )
+        self._ctrl[:, K.Ctrl.DAMPING] = damping
+        self._ctrl[:, K.Ctrl.RATCHET] = ratchet
+        K.step_ctrl(self.state, self.acc, self.param_rows, self.tables.array, self._ctrl,
+                    int(n_substeps), self.sim_dt, self.stepper)
 
     def check_finite(self) -> None:
         bad = np.flatnonzero(self.acc[:, Acc.NONFINITE])

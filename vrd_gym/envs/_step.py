@@ -26,6 +26,7 @@ from ..physics import metrics as M
 from ..physics.jit import INLINE, cached_njit
 from ..physics.kernel import Acc, State
 from ..physics.layout import Layout, legacy_names
+from ..physics.threads import Stepper
 
 __all__ = [
     "ACTION_MODES",
@@ -317,21 +318,13 @@ def step_one(state, acc, params, tables, f, action, obs):
 
 
 @_cached
-def _step_batch_serial(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
+def step_blocks(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc, b_lo, b_hi):
+    """The control step of blocks ``b_lo`` to ``b_hi - 1``; returns (episodes that ended,
+    blocks holding a lander whose status is not fine). Blocks are independent: any split over
+    threads gives the same numbers."""
     ended = 0
     bad = 0
-    for b in range((state.shape[0] + K.BLOCK - 1) // K.BLOCK):
-        code = _step_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc, b)
-        ended += code // 2
-        bad += code % 2
-    return ended, bad
-
-
-@cached_njit(K, M, laws, layout, parallel=True)
-def _step_batch_parallel(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc):
-    ended = 0
-    bad = 0
-    for b in nb.prange((state.shape[0] + K.BLOCK - 1) // K.BLOCK):
+    for b in range(b_lo, b_hi):
         code = _step_block(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc, b)
         ended += code // 2
         bad += code % 2
@@ -394,13 +387,21 @@ def step_batch(
     rew: np.ndarray,
     term: np.ndarray,
     trunc: np.ndarray,
-    parallel: bool,
+    parallel: bool | Stepper,
 ) -> tuple[int, int]:
-    """One control step of every lander whose ``skip`` is False, in one compiled call.
+    """One control step of every lander whose ``skip`` is False.
 
-    Returns (episodes that ended, blocks holding a lander whose status is not fine). The
-    multi-threaded loop gives the same numbers as the serial one (each lander is computed by
-    the same code, independently of the others).
-    """
-    fn = _step_batch_parallel if parallel else _step_batch_serial
-    return fn(state, acc, params, tables, f, actions, skip, obs, rew, term, trunc)
+    Returns (episodes that ended, blocks holding a lander whose status is not fine).
+    ``parallel``: False runs the blocks on this thread, True on every available thread, a
+    :class:`~vrd_gym.physics.threads.Stepper` on whichever of those it finds faster; the
+    numbers are the same (each lander is computed by the same code, independently of the
+    others)."""
+    args = (state, acc, params, tables, f, actions, skip, obs, rew, term, trunc)
+    n = K.n_blocks(state.shape[0])
+    if parallel is False:
+        return step_blocks(*args, 0, n)
+    stepper = parallel if isinstance(parallel, Stepper) else Stepper(parallel=True)
+    results = stepper.run(step_blocks, args, n)
+    if len(results) == 1:
+        return results[0]
+    return sum(r[0] for r in results), sum(r[1] for r in results)

@@ -13,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..params import LanderParams
 from ..physics import kernel as K
+from ..physics.threads import Stepper
 from ..simulation import DEFAULT_SIM_DT, LanderBatch, SimulationError
 from . import _step as S
 from ._config import (
@@ -31,11 +32,10 @@ from .render import LanderRenderer
 
 __all__ = ["VRDLanderVectorEnv"]
 
-#: From this many landers on, ``parallel=None`` uses numba's multi-threaded loop (when numba has
-#: at least PARALLEL_MIN_THREADS threads). Measured on two cores (``python -m experiments.bench_env``):
-#: from 128 landers on the threads are faster, even with a busy process on the other core.
+#: From this many landers on, ``parallel=None`` lets the step use several threads when they are
+#: faster (``vrd_gym.physics.threads.Stepper``); below it the threads' overhead outweighs
+#: their share of the work (``python -m experiments.bench_env``).
 PARALLEL_MIN_ENVS = 128
-PARALLEL_MIN_THREADS = 2
 
 
 class VRDLanderVectorEnv(VectorEnv):
@@ -59,9 +59,12 @@ class VRDLanderVectorEnv(VectorEnv):
     ``info`` (the episode's metrics, see ``VRDLanderEnv``), an array over the sub-environments
     and a boolean mask ``"_key"``; steps where none finishes return an empty dict.
 
-    All other arguments are those of ``VRDLanderEnv``. ``parallel`` chooses numba's
-    multi-threaded loop (True), the serial one (False) or decides from the batch size (None);
-    the results are the same (None: threads from 128 landers on, with at least 2 numba threads).
+    All other arguments are those of ``VRDLanderEnv``. ``parallel`` steps the landers on every
+    available thread (True, ``vrd_gym.physics.threads``), on the calling thread alone (False),
+    or (None, the default) from 128 landers on with whichever of those two was faster over the
+    recent steps, so that other processes on the machine never make the threads lose; the
+    results are the same in every case. The threads are plain Python threads that sleep
+    between steps: a process that stepped the env may fork.
     ``reset(options=...)`` applies the options to every
     sub-environment's next episode (and takes ``"reset_mask"`` to reset only some, in the
     same-step mode).
@@ -137,11 +140,13 @@ class VRDLanderVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        if parallel is None:
-            import numba
-
-            parallel = n >= PARALLEL_MIN_ENVS and numba.get_num_threads() >= PARALLEL_MIN_THREADS
-        self.parallel = bool(parallel)
+        if parallel is not None:
+            parallel = bool(parallel)
+        elif n < PARALLEL_MIN_ENVS:
+            parallel = False
+        self._stepper = Stepper(parallel=parallel)
+        #: True: several threads, False: one, None: whichever is faster (``_stepper.threaded``)
+        self.parallel: bool | None = parallel
         self.single_action_space = cfg.action_space()
         self.action_space = batch_space(self.single_action_space, n)
         self.single_observation_space = cfg.observation_space()
@@ -235,7 +240,7 @@ class VRDLanderVectorEnv(VectorEnv):
             for i in np.flatnonzero(skip):
                 self._reset_one(int(i), obs[i], None)
         n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a,
-                                      skip, obs, rew, term, trunc, self.parallel)
+                                      skip, obs, rew, term, trunc, self._stepper)
         if n_bad:
             self._batch.check_finite()
             raise SimulationError("a lander's state stopped being finite")

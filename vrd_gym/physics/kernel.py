@@ -35,7 +35,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from . import laws, layout
+from . import laws, layout, threads
 from .jit import INLINE, JIT, cached_njit
 from .layout import Layout, legacy_names
 
@@ -47,12 +47,15 @@ __all__ = [
     "PAR",
     "SPRING_CODES",
     "Acc",
+    "Ctrl",
     "Energy",
     "Par",
     "State",
     "energy_batch",
     "run_block",
     "step_batch",
+    "step_blocks",
+    "step_ctrl",
 ]
 
 _cached = cached_njit(laws, layout)  # the laws are inlined: a change of them recompiles
@@ -704,28 +707,33 @@ def run_block(lo, hi, state, acc, params, tables, damping, ratchet, active, n_su
             acc[i, Acc.NONFINITE] = 1.0  # frozen from now on; the caller raises
 
 
+class Ctrl(Layout):
+    """The per-lander control row :func:`step_blocks` reads (0/1 numbers for the flags)."""
+
+    DAMPING = auto()  # hinge damping [N m s/rad]
+    RATCHET = auto()  # 1: the ratchet is engaged
+    ACTIVE = auto()  # 1: the lander takes the step
+
+
 @_cached
-def _step_serial(state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
+def step_blocks(state, acc, params, tables, ctrl, n_substeps, dt, b_lo, b_hi):
+    """Blocks ``b_lo`` to ``b_hi - 1`` of the batch (landers ``BLOCK * b_lo`` onwards) by
+    ``n_substeps`` steps of ``dt``, with the hinge damping, ratchet and activity of ``ctrl``
+    (N, len(Ctrl)). Blocks are independent: any split over threads gives the same numbers."""
     n = state.shape[0]
-    for lo in range(0, n, BLOCK):
-        run_block(lo, min(lo + BLOCK, n), state, acc, params, tables, damping, ratchet, active,
-                  n_substeps, dt)
-
-
-@cached_njit(laws, layout, parallel=True)
-def _step_parallel(state, acc, params, tables, damping, ratchet, active, n_substeps, dt):
-    n = state.shape[0]
-    for b in nb.prange((n + BLOCK - 1) // BLOCK):
+    for b in range(b_lo, b_hi):
         lo = b * BLOCK
-        run_block(lo, min(lo + BLOCK, n), state, acc, params, tables, damping, ratchet, active,
-                  n_substeps, dt)
+        run_block(lo, min(lo + BLOCK, n), state, acc, params, tables, ctrl[:, Ctrl.DAMPING],
+                  ctrl[:, Ctrl.RATCHET], ctrl[:, Ctrl.ACTIVE], n_substeps, dt)
 
 
-#: Batches of more than this many blocks use the multi-threaded loop (identical results).
+#: Batches of more than this many landers use several threads (identical results).
 PARALLEL_THRESHOLD = 2 * BLOCK
 
 
-_EVERY = np.zeros(0, dtype=np.bool_)  # the ``active`` that means every lander
+def n_blocks(n: int) -> int:
+    """Blocks of a batch of ``n`` landers."""
+    return (n + BLOCK - 1) // BLOCK
 
 
 def step_batch(
@@ -737,17 +745,45 @@ def step_batch(
     ratchet: np.ndarray,
     n_substeps: int,
     dt: float,
+    stepper: threads.Stepper | None = None,
 ) -> None:
     """Advance every lander by ``n_substeps`` steps of ``dt`` seconds, in place.
 
     ``state`` (N, 4) float64 (:class:`State`), ``acc`` (N, N_ACC) float64 (:class:`Acc`),
     ``params`` (N, N_PARAMS) float64 (:class:`Par`), ``tables`` (D, 2, G) float64, ``damping``
-    (N,) float64 hinge damping in N m s/rad, ``ratchet`` (N,) bool. A lander whose state goes
+    (N,) hinge damping in N m s/rad, ``ratchet`` (N,) bool. A lander whose state goes
     non-finite is frozen and flagged in ``acc[:, Acc.NONFINITE]``; the caller turns that into
-    an error.
+    an error. Batches above PARALLEL_THRESHOLD run on ``stepper``'s threads (a fresh one's
+    by default; :class:`vrd_gym.physics.threads.Stepper`).
     """
-    fn = _step_parallel if state.shape[0] > PARALLEL_THRESHOLD else _step_serial
-    fn(state, acc, params, tables, damping, ratchet, _EVERY, n_substeps, dt)
+    ctrl = np.empty((state.shape[0], len(Ctrl)))
+    ctrl[:, Ctrl.DAMPING] = damping
+    ctrl[:, Ctrl.RATCHET] = ratchet
+    ctrl[:, Ctrl.ACTIVE] = 1.0
+    step_ctrl(state, acc, params, tables, ctrl, n_substeps, dt, stepper)
+
+
+def step_ctrl(
+    state: np.ndarray,
+    acc: np.ndarray,
+    params: np.ndarray,
+    tables: np.ndarray,
+    ctrl: np.ndarray,
+    n_substeps: int,
+    dt: float,
+    stepper: threads.Stepper | None = None,
+) -> None:
+    """:func:`step_batch` with the hinge damping, ratchet and activity of each lander in the
+    row ``ctrl`` (N, len(Ctrl)) float64 (a caller that steps often keeps one)."""
+    n = state.shape[0]
+    args = (state, acc, params, tables, ctrl, int(n_substeps), float(dt))
+    if n <= PARALLEL_THRESHOLD:
+        step_blocks(*args, 0, n_blocks(n))
+    else:
+        (stepper or threads.Stepper()).run(step_blocks, args, n_blocks(n))
+
+
+_EVERY = np.zeros(0, dtype=np.bool_)  # the ``active`` of run_block that means every lander
 
 
 # -------------------------------------------------------------------------- energies --

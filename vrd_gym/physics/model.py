@@ -81,7 +81,7 @@ class TableSet:
         self.array = np.zeros((2, 2, TABLE_POINTS))  # rows 0 (no drum) and one free
         self._n_rows = 1
         self._row_of: dict[int, int] = {}  # id(design) -> row
-        self._design: list[VRDDesign | None] = [None, None]  # keeps each id alive while it has a row
+        self._design: list[VRDDesign | None] = [None, None]  # keeps ids alive while they have rows
         self._users = [1, 0]  # landers holding each row (row 0 is never released)
         self._released: OrderedDict[int, None] = OrderedDict()  # unused rows, oldest first
         self._free: list[int] = []  # rows to reuse
