@@ -5,19 +5,25 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test demo bench install clean
+.PHONY: test demo bench install warm clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # torch first, pinned to the CPU build, so that stable-baselines3 does not pull a CUDA build.
+# Then the compile cache is warmed, so that no test or run waits for numba's first compiles.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet "torch==2.13.0"
 	$(BIN)/python -m pip install --quiet -e ".[test,train]"
+	$(BIN)/python -m vrd_gym.warmup
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# compile what the sources changed since the install (loads the rest from the cache)
+warm: $(STAMP)
+	$(BIN)/python -m vrd_gym.warmup
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

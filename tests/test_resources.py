@@ -1,5 +1,7 @@
 """Resources: bounded drum-table caches."""
 
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -77,3 +79,23 @@ def test_bench_resets_smoke():
     assert [r["resets"] for r in res["intervals"]] == [3, 6]
     assert all(r["rss_mb"] > 0 and r["mean_reset_ms"] > 0 for r in res["intervals"])
     assert res["intervals"][-1]["drum_tables"] <= 8
+
+
+def test_warmup_runs_every_compiled_entry_point():
+    """``python -m vrd_gym.warmup`` (run by ``make install``) must reach every cached entry
+    point, or a user's first call would still wait for a compile."""
+    code = (
+        "from vrd_gym import warmup\n"
+        "from vrd_gym.physics import kernel as K, metrics as M\n"
+        "from vrd_gym.envs import _step as S\n"
+        "warmup.warm()\n"
+        "entries = [K.step_blocks, K.energy_batch, K.start_leapfrog, K.accelerations_batch,\n"
+        "           K.spring_torque, K.forces, M.metrics_batch, S.step_one, S.step_blocks,\n"
+        "           S.reset_obs, S.episode_infos]\n"
+        "print(' '.join(e.__name__ for e in entries if not e.signatures))\n"
+    )
+    root = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, timeout=600)
+    assert out.stdout.strip() == ""  # (the names of the entry points it missed)

@@ -312,8 +312,10 @@ _NO_SKIP = np.zeros(1, dtype=np.bool_)  # (a compile-time constant inside step_o
 @_cached
 def step_one(state, acc, params, tables, f, action, obs):
     """Lander 0 of the arrays; returns the reward (status and flags are in ``f[0]``)."""
+    # (the block bounds as int64, not literal constants: the kernel's run_block then has the
+    # vector env's signature and is compiled once for both)
     _control_block(state, acc, params, tables, f, action.reshape((1, 2)), _NO_SKIP,
-                   obs.reshape((1, obs.shape[0])), 0, 1)
+                   obs.reshape((1, obs.shape[0])), np.int64(0), np.int64(1))
     return f[0, EnvRow.REWARD]
 
 
