@@ -19,17 +19,17 @@ from ..physics import kernel as K
 from ..physics import laws
 from ..physics.metrics import (
     BOOL_METRICS,
+    METRIC_NAMES as _METRIC_NAMES,
     metrics_from_acc,
 )
-from ..physics.metrics import METRIC_NAMES as _METRIC_NAMES
 from ..simulation import DEFAULT_SIM_DT, LanderBatch
 from . import _step as S
 from .domain import Domain, DomainSpec
 
 __all__ = [
-    "DEFAULT_CTRL_DT",
     "DEFAULT_C_MAX",
     "DEFAULT_C_MIN",
+    "DEFAULT_CTRL_DT",
     "DEFAULT_MAX_EPISODE_STEPS",
     "EnvConfig",
 ]

@@ -145,6 +145,10 @@ class VRDLanderVectorEnv(VectorEnv):
         elif n < PARALLEL_MIN_ENVS:
             parallel = False
         self._stepper = Stepper(parallel=parallel)
+        # one thread for good: the compiled step called directly (a small batch's step is a few
+        # microseconds, and the stepper's Python would add to it)
+        self._one_thread = not self._stepper.threaded and parallel is False
+        self._n_blocks = K.n_blocks(n)
         #: True: several threads, False: one, None: whichever is faster (``_stepper.threaded``)
         self.parallel: bool | None = parallel
         self.single_action_space = cfg.action_space()
@@ -239,8 +243,12 @@ class VRDLanderVectorEnv(VectorEnv):
         if self._pending_resets and not same_step:
             for i in np.flatnonzero(skip):
                 self._reset_one(int(i), obs[i], None)
-        n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a,
-                                      skip, obs, rew, term, trunc, self._stepper)
+        if self._one_thread:
+            n_ended, n_bad = S.step_blocks(b.state, b.acc, b.param_rows, b.tables.array, self._f,
+                                           a, skip, obs, rew, term, trunc, 0, self._n_blocks)
+        else:
+            n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f,
+                                          a, skip, obs, rew, term, trunc, self._stepper)
         if n_bad:
             self._batch.check_finite()
             raise SimulationError("a lander's state stopped being finite")

@@ -14,7 +14,11 @@ from types import ModuleType
 from typing import Any
 
 import numba as nb
-from numba.core.caching import FunctionCache
+
+try:  # numba's per-function cache (numba >= 0.49 keys entries with ``_index_key``)
+    from numba.core.caching import FunctionCache
+except ImportError:  # pragma: no cover (a numba without it: its own cache, file-keyed only)
+    FunctionCache = None
 
 __all__ = ["INLINE", "JIT", "cached_njit", "source_fingerprint"]
 
@@ -38,15 +42,17 @@ def source_fingerprint(modules: tuple[ModuleType, ...]) -> str:
     return sha.hexdigest()
 
 
-class _DependentCache(FunctionCache):
-    """numba's function cache with an extra component in every index key."""
+if FunctionCache is not None:
 
-    def __init__(self, py_func: Callable, extra_key: str):
-        super().__init__(py_func)
-        self._extra_key = extra_key
+    class _DependentCache(FunctionCache):
+        """numba's function cache with an extra component in every index key."""
 
-    def _index_key(self, sig: Any, codegen: Any) -> tuple:
-        return (*super()._index_key(sig, codegen), self._extra_key)
+        def __init__(self, py_func: Callable, extra_key: str):
+            super().__init__(py_func)
+            self._extra_key = extra_key
+
+        def _index_key(self, sig: Any, codegen: Any) -> tuple:
+            return (*super()._index_key(sig, codegen), self._extra_key)
 
 
 def cached_njit(*depends_on: ModuleType, **options: Any) -> Callable[[Callable], Any]:
@@ -56,7 +62,8 @@ def cached_njit(*depends_on: ModuleType, **options: Any) -> Callable[[Callable],
 
     def decorate(fn: Callable) -> Any:
         dispatcher = nb.njit(cache=True, **{**JIT, **options})(fn)
-        dispatcher._cache = _DependentCache(dispatcher.py_func, key)
+        if FunctionCache is not None and hasattr(FunctionCache, "_index_key"):
+            dispatcher._cache = _DependentCache(dispatcher.py_func, key)
         return dispatcher
 
     return decorate
