@@ -11,14 +11,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import auto
 
 import numpy as np
 
 from .params import LanderParams, ParamsCache
 from .physics import kernel as K
 from .physics.kernel import Acc, Par, State
-from .physics.layout import Layout
 from .physics.metrics import (
     N_DROP_CONSTANTS,
     DropMetrics,
@@ -121,10 +119,19 @@ class LanderBatch:
                 float(damping[0]), drop_constants(params), design)
 
     def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:
-        """Advance every lander by ``n_substeps * sim_dt`` seconds."""
+        """Advance every lander by ``n_substeps * sim_dt`` seconds with the hinge damping
+        ``damping`` [N m s/rad] and the ratchet engaged where ``ratchet``."""
+        self.set_controls(damping, ratchet)
+        self.advance(n_substeps)
+
+    def set_controls(self, damping: np.ndarray, ratchet: np.ndarray) -> None:
+        """The hinge damping [N m s/rad] and ratchet of the coming steps (see :meth:`advance`)."""
         self.damping[:] = damping
         self._ctrl[:, K.Ctrl.DAMPING] = damping
         self._ctrl[:, K.Ctrl.RATCHET] = ratchet
+
+    def advance(self, n_substeps: int) -> None:
+        """Advance every lander by ``n_substeps * sim_dt`` seconds with the controls set last."""
         K.step_ctrl(self.state, self.acc, self.param_rows, self.tables.array, self._ctrl,
                     int(n_substeps), self.sim_dt, self.stepper)
 
@@ -172,19 +179,6 @@ class DropResult:
     energy_error: np.ndarray | None = None  # energy + dissipated - initial [J]
 
 
-class _Hist(Layout):
-    """The columns of a recorded time history (the arrays of DropResult)."""
-
-    TIME = auto()
-    Y = auto()
-    VY = auto()
-    PHI = auto()
-    VPHI = auto()
-    ACCELERATION = auto()
-    GROUND_FORCE = auto()
-    ENERGY_ERROR = auto()
-
-
 def _steps(duration_s: float, sim_dt: float) -> int:
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f"duration_s = {duration_s!r} is outside its valid range (0, inf) s")
@@ -218,44 +212,39 @@ def simulate_drop(
         raise ValueError(f"record_every = {record_every!r} is outside its valid range [1, inf)")
     record_every = int(record_every)
     n_rec = n_total // record_every
-    hist = np.empty((n_rec + 1, len(_Hist)))
-    t0 = params.touchdown_time_s
-    total_dissipated = dissipated.py_func
+    # each sample keeps the lander's rows; the history's columns are taken from them at the end
+    states = np.empty((n_rec + 1, len(State)))
+    accs = np.empty((n_rec + 1, K.N_ACC))
+    energy = np.empty(n_rec + 1)
 
     def sample(k: int) -> None:
-        st = batch.state[0]
-        e = batch.energies()[0].sum()
-        a = batch.acc[0]
-        h = hist[k]
-        h[_Hist.TIME] = t0 + a[Acc.T]
-        h[_Hist.Y] = st[State.Y]
-        h[_Hist.VY] = st[State.VY]
-        h[_Hist.PHI] = st[State.PHI]
-        h[_Hist.VPHI] = st[State.VPHI]
-        h[_Hist.ACCELERATION] = a[Acc.ACC]
-        h[_Hist.GROUND_FORCE] = a[Acc.FN]
-        h[_Hist.ENERGY_ERROR] = e + total_dissipated(a) - batch.energy0[0]
+        states[k] = batch.state[0]
+        accs[k] = batch.acc[0]
+        energy[k] = batch.energies()[0].sum()
 
+    batch.set_controls(damping, engaged)
     sample(0)
-    hist[0, _Hist.ACCELERATION] = 0.0
     for k in range(1, n_rec + 1):
-        batch.step(damping, engaged, record_every)
+        batch.advance(record_every)
         sample(k)
     rest = n_total - n_rec * record_every
     if rest:
-        batch.step(damping, engaged, rest)
+        batch.advance(rest)
     batch.check_finite()
+    a = accs.T  # a[column]: that accumulator over the samples
+    acceleration = a[Acc.ACC].copy()
+    acceleration[0] = 0.0  # (no interval before the first sample)
     return DropResult(
         params,
         batch.metrics(0),
-        time=hist[:, _Hist.TIME],
-        y=hist[:, _Hist.Y],
-        vy=hist[:, _Hist.VY],
-        phi=hist[:, _Hist.PHI],
-        vphi=hist[:, _Hist.VPHI],
-        acceleration=hist[:, _Hist.ACCELERATION],
-        ground_force=hist[:, _Hist.GROUND_FORCE],
-        energy_error=hist[:, _Hist.ENERGY_ERROR],
+        time=params.touchdown_time_s + a[Acc.T],
+        y=states[:, State.Y],
+        vy=states[:, State.VY],
+        phi=states[:, State.PHI],
+        vphi=states[:, State.VPHI],
+        acceleration=acceleration,
+        ground_force=a[Acc.FN].copy(),
+        energy_error=energy + dissipated.py_func(a) - batch.energy0[0],
     )
 
 
