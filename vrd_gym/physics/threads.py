@@ -180,12 +180,13 @@ class Stepper:
 
     ``parallel`` True or False fixes the choice. With None, the calls start on ``threads`` and
     the other choice is tried once every few calls (8 at first, twice as many after each trial
-    that loses, up to 512); it takes over when two trials in a row beat the median of the
-    current choice's last calls. Only the calls' wall time is measured.
+    that loses, up to 64: a wrong choice, after a noisy trial, lasts at most that long, and a
+    losing trial costs at most one slower call in 64); it takes over when two trials in a row
+    beat the median of the current choice's last calls. Only the calls' wall time is measured.
     """
 
     PROBE_FIRST = 8
-    PROBE_MAX = 512
+    PROBE_MAX = 64
     WINDOW = 8
 
     def __init__(self, threads: int | None = None, parallel: bool | None = None):
