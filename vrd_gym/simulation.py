@@ -16,12 +16,20 @@ import numpy as np
 
 from .params import LanderParams, ParamsCache
 from .physics import kernel as K
-from .physics.metrics import N_DROP_CONSTANTS, DropMetrics, drop_constants, metrics_from_acc
-from .physics.model import TableSet, initial_acc, initial_state, pack
+from .physics.kernel import Acc, Par, State
+from .physics.metrics import (
+    N_DROP_CONSTANTS,
+    DropMetrics,
+    dissipated,
+    drop_constants,
+    metrics_from_acc,
+)
+from .physics.model import TableSet, drum_design, initial_acc, initial_state, pack_params
+from .physics.threads import Stepper
 
 __all__ = [
-    "DEFAULT_SIM_DT",
     "DEFAULT_DURATION_S",
+    "DEFAULT_SIM_DT",
     "DropResult",
     "LanderBatch",
     "SimulationError",
@@ -58,13 +66,17 @@ class LanderBatch:
         n = len(params)
         self.params: list[LanderParams] = list(params)
         self.param_rows = np.zeros((n, K.N_PARAMS))
-        self.state = np.zeros((n, 4))
-        self.state0 = np.zeros((n, 4))
+        self.state = np.zeros((n, len(State)))
+        self.state0 = np.zeros((n, len(State)))
         self.acc = np.zeros((n, K.N_ACC))
         self.energy0 = np.zeros(n)
         self.damping = np.zeros(n)  # hinge damping of the last step [N m s/rad]
-        self._energy = np.zeros((n, 3))
+        self._ctrl = np.zeros((n, len(K.Ctrl)))  # the kernel's control rows
+        self._ctrl[:, K.Ctrl.ACTIVE] = 1.0
+        self.stepper = Stepper()  # one thread or several, whichever is faster (same results)
+        self._energy = np.zeros((n, len(K.Energy)))
         self.drop_constants = np.zeros((n, N_DROP_CONSTANTS))  # the metrics' per-drop constants
+        self._table_of = [0] * n  # each lander's row of ``tables`` (acquired, released at reset)
         # what a reset with a LanderParams object gives, so that resetting to a repeated
         # parameter set (a fixed domain) costs a few row copies
         self._touchdown_of = ParamsCache(self._touchdown)
@@ -77,10 +89,15 @@ class LanderBatch:
 
     def reset_one(self, i: int, params: LanderParams) -> None:
         """Put lander ``i`` at its touchdown instant with new parameters."""
-        row, s0, state, acc, energy0, damping, constants = self._touchdown_of(params)
+        row, s0, state, acc, energy0, damping, constants, design = self._touchdown_of(params)
+        # the drum's row now (a cached touchdown's row may have been reused since)
+        table = self.tables.acquire(design)
+        self.tables.release(self._table_of[i])
+        self._table_of[i] = table
         self.params[i] = params
         self.drop_constants[i] = constants
         self.param_rows[i] = row
+        self.param_rows[i, Par.TABLE] = table
         self.state0[i] = s0
         self.state[i] = state
         self.acc[i] = acc
@@ -89,43 +106,47 @@ class LanderBatch:
 
     def _touchdown(self, params: LanderParams) -> tuple:
         """The parameter row, the touchdown state (exact, and as the integrator stores it), the
-        fresh accumulators and the initial energy of a lander with ``params``."""
-        row = pack(params, self.tables)[None, :]
+        fresh accumulators, the initial energy and the drum design of a lander with ``params``."""
+        design = drum_design(params)
+        row = pack_params(params, self.tables.row_for(design))[None, :]
         s0 = initial_state(params)
         state = s0[None, :].copy()
         damping = np.array([params.effective_hinge_damping])
-        energy = np.zeros((1, 3))
+        energy = np.zeros((1, len(K.Energy)))
         K.energy_batch(state, row, self.tables.array, damping, 0.0, energy)
         K.start_leapfrog(state, row, self.tables.array, damping, self.sim_dt)
         return (row[0], s0, state[0], initial_acc(s0), float(energy.sum()),
-                float(damping[0]), drop_constants(params))
+                float(damping[0]), drop_constants(params), design)
 
     def step(self, damping: np.ndarray, ratchet: np.ndarray, n_substeps: int) -> None:
-        """Advance every lander by ``n_substeps * sim_dt`` seconds."""
+        """Advance every lander by ``n_substeps * sim_dt`` seconds with the hinge damping
+        ``damping`` [N m s/rad] and the ratchet engaged where ``ratchet``."""
+        self.set_controls(damping, ratchet)
+        self.advance(n_substeps)
+
+    def set_controls(self, damping: np.ndarray, ratchet: np.ndarray) -> None:
+        """The hinge damping [N m s/rad] and ratchet of the coming steps (see :meth:`advance`)."""
         self.damping[:] = damping
-        K.step_batch(
-            self.state,
-            self.acc,
-            self.param_rows,
-            self.tables.array,
-            self.damping,
-            np.ascontiguousarray(ratchet, dtype=np.bool_),
-            int(n_substeps),
-            self.sim_dt,
-        )
+        self._ctrl[:, K.Ctrl.DAMPING] = damping
+        self._ctrl[:, K.Ctrl.RATCHET] = ratchet
+
+    def advance(self, n_substeps: int) -> None:
+        """Advance every lander by ``n_substeps * sim_dt`` seconds with the controls set last."""
+        K.step_ctrl(self.state, self.acc, self.param_rows, self.tables.array, self._ctrl,
+                    int(n_substeps), self.sim_dt, self.stepper)
 
     def check_finite(self) -> None:
-        bad = np.flatnonzero(self.acc[:, K.A_NONFINITE])
+        bad = np.flatnonzero(self.acc[:, Acc.NONFINITE])
         if bad.size:
             i = int(bad[0])
             raise SimulationError(
-                f"lander {i} became non-finite at t = {self.acc[i, K.A_T]:.6g} s after touchdown "
+                f"lander {i} became non-finite at t = {self.acc[i, Acc.T]:.6g} s after touchdown "
                 f"(sim_dt = {self.sim_dt:g} s); its parameters: {self.params[i].to_dict()}. "
                 "A smaller sim_dt or less extreme parameters keep it finite."
             )
 
     def energies(self) -> np.ndarray:
-        """(N, 3): kinetic, gravitational and elastic energy now [J]."""
+        """(N, 3): kinetic, gravitational and elastic energy now [J] (columns ``kernel.Energy``)."""
         K.energy_batch(self.state, self.param_rows, self.tables.array, self.damping, self.sim_dt,
                        self._energy)
         return self._energy.copy()
@@ -191,37 +212,39 @@ def simulate_drop(
         raise ValueError(f"record_every = {record_every!r} is outside its valid range [1, inf)")
     record_every = int(record_every)
     n_rec = n_total // record_every
-    hist = np.empty((n_rec + 1, 8))
-    t0 = params.touchdown_time_s
+    # each sample keeps the lander's rows; the history's columns are taken from them at the end
+    states = np.empty((n_rec + 1, len(State)))
+    accs = np.empty((n_rec + 1, K.N_ACC))
+    energy = np.empty(n_rec + 1)
 
     def sample(k: int) -> None:
-        st = batch.state[0]
-        e = batch.energies()[0].sum()
-        a = batch.acc[0]
-        diss = a[K.A_W_HINGE] + a[K.A_W_GROUND] + a[K.A_W_FRICTION] + a[K.A_W_STOP] + a[K.A_W_RATCHET]
-        hist[k] = (t0 + a[K.A_T], st[0], st[1], st[2], st[3], a[K.A_ACC], a[K.A_FN],
-                   e + diss - batch.energy0[0])
+        states[k] = batch.state[0]
+        accs[k] = batch.acc[0]
+        energy[k] = batch.energies()[0].sum()
 
+    batch.set_controls(damping, engaged)
     sample(0)
-    hist[0, 5] = 0.0
     for k in range(1, n_rec + 1):
-        batch.step(damping, engaged, record_every)
+        batch.advance(record_every)
         sample(k)
     rest = n_total - n_rec * record_every
     if rest:
-        batch.step(damping, engaged, rest)
+        batch.advance(rest)
     batch.check_finite()
+    a = accs.T  # a[column]: that accumulator over the samples
+    acceleration = a[Acc.ACC].copy()
+    acceleration[0] = 0.0  # (no interval before the first sample)
     return DropResult(
         params,
         batch.metrics(0),
-        time=hist[:, 0],
-        y=hist[:, 1],
-        vy=hist[:, 2],
-        phi=hist[:, 3],
-        vphi=hist[:, 4],
-        acceleration=hist[:, 5],
-        ground_force=hist[:, 6],
-        energy_error=hist[:, 7],
+        time=params.touchdown_time_s + a[Acc.T],
+        y=states[:, State.Y],
+        vy=states[:, State.VY],
+        phi=states[:, State.PHI],
+        vphi=states[:, State.VPHI],
+        acceleration=acceleration,
+        ground_force=a[Acc.FN].copy(),
+        energy_error=energy + dissipated.py_func(a) - batch.energy0[0],
     )
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import numba
 import numpy as np
 from gymnasium import logger
 from gymnasium.utils import seeding
@@ -14,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..params import LanderParams
 from ..physics import kernel as K
+from ..physics.threads import Stepper
 from ..simulation import DEFAULT_SIM_DT, LanderBatch, SimulationError
 from . import _step as S
 from ._config import (
@@ -33,11 +33,10 @@ from .render import LanderRenderer
 
 __all__ = ["VRDLanderVectorEnv"]
 
-#: From this many landers on, ``parallel=None`` uses numba's multi-threaded loop (when numba has
-#: at least PARALLEL_MIN_THREADS threads). Measured on two cores (``python -m experiments.bench_env``):
-#: from 128 landers on the threads are faster, even with a busy process on the other core.
+#: From this many landers on, ``parallel=None`` lets the step use several threads when they are
+#: faster (``vrd_gym.physics.threads.Stepper``); below it the threads' overhead outweighs
+#: their share of the work (``python -m experiments.bench_env``).
 PARALLEL_MIN_ENVS = 128
-PARALLEL_MIN_THREADS = 2
 
 _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
 _MODE_NAMES = "AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP or AutoresetMode.DISABLED"
@@ -70,9 +69,12 @@ class VRDLanderVectorEnv(VectorEnv):
     and a boolean mask ``"_key"``; steps where none finishes return an empty dict.
 
     All other arguments are those of ``VRDLanderEnv`` (``config=``, an
-    :class:`~vrd_gym.envs.EnvConfig`, or the keywords, not both). ``parallel`` chooses numba's
-    multi-threaded loop (True), the serial one (False) or decides from the batch size (None);
-    the results are the same (None: threads from 128 landers on, with at least 2 numba threads).
+    :class:`~vrd_gym.envs.EnvConfig`, or the keywords, not both). ``parallel`` steps the
+    landers on every available thread (True, ``vrd_gym.physics.threads``), on the calling thread
+    alone (False), or (None, the default) from 128 landers on with whichever of those two was
+    faster over the recent steps, so that other processes on the machine never make the threads
+    lose; the results are the same in every case. The threads are plain Python threads that
+    sleep between steps: a process that stepped the env may fork.
     ``reset(options=...)`` applies the options to every
     sub-environment's next episode (and takes ``"reset_mask"`` to reset only some, in the
     same-step and the disabled mode); ``options["params"]`` may be one
@@ -147,9 +149,17 @@ class VRDLanderVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        if parallel is None:
-            parallel = n >= PARALLEL_MIN_ENVS and numba.get_num_threads() >= PARALLEL_MIN_THREADS
-        self.parallel = bool(parallel)
+        if parallel is not None:
+            parallel = bool(parallel)
+        elif n < PARALLEL_MIN_ENVS:
+            parallel = False
+        self._stepper = Stepper(parallel=parallel)
+        # one thread for good: the compiled step called directly (a small batch's step is a few
+        # microseconds, and the stepper's Python would add to it)
+        self._one_thread = not self._stepper.threaded and parallel is False
+        self._n_blocks = K.n_blocks(n)
+        #: True: several threads, False: one, None: whichever is faster (``_stepper.threaded``)
+        self.parallel: bool | None = parallel
         self.single_action_space = cfg.action_space()
         self.action_space = batch_space(self.single_action_space, n)
         self.single_observation_space = cfg.observation_space()
@@ -254,8 +264,12 @@ class VRDLanderVectorEnv(VectorEnv):
         elif self._pending_resets and not same_step:
             for i in np.flatnonzero(skip):
                 self._reset_one(int(i), obs[i], None)
-        n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f, a,
-                                      skip, obs, rew, term, trunc, self.parallel)
+        if self._one_thread:
+            n_ended, n_bad = S.step_blocks(b.state, b.acc, b.param_rows, b.tables.array, self._f,
+                                           a, skip, obs, rew, term, trunc, 0, self._n_blocks)
+        else:
+            n_ended, n_bad = S.step_batch(b.state, b.acc, b.param_rows, b.tables.array, self._f,
+                                          a, skip, obs, rew, term, trunc, self._stepper)
         if n_bad:
             self._batch.check_finite()
             raise SimulationError("a lander's state stopped being finite")
@@ -392,13 +406,13 @@ class VRDLanderVectorEnv(VectorEnv):
         limit = self.config.max_episode_steps or 10_000
         return self._renderer.draw(
             self.params[i],
-            float(st[0]),
-            float(st[2]),
-            ground_force=float(acc[K.A_FN]),
-            peak_ground_force=max(float(acc[K.A_PEAK_FN]), 0.0),
-            damping_fraction=float((row[S.F_C_NOW] - row[S.F_CMIN])
-                                   / (row[S.F_CMAX] - row[S.F_CMIN])),
-            ratchet=bool(row[S.F_RATCHET_NOW]),
-            time_fraction=float(acc[K.A_T] / (limit * self.config.ctrl_dt)),
+            float(st[K.State.Y]),
+            float(st[K.State.PHI]),
+            ground_force=float(acc[K.Acc.FN]),
+            peak_ground_force=max(float(acc[K.Acc.PEAK_FN]), 0.0),
+            damping_fraction=float((row[S.EnvRow.C_NOW] - row[S.EnvRow.CMIN])
+                                   / (row[S.EnvRow.CMAX] - row[S.EnvRow.CMIN])),
+            ratchet=bool(row[S.EnvRow.RATCHET_NOW]),
+            time_fraction=float(acc[K.Acc.T] / (limit * self.config.ctrl_dt)),
             view_height_m=float(self._view_height[i]),
         )

@@ -6,15 +6,19 @@ This is the only place that knows both the parameter object and the kernel's row
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 
 from ..params import LanderParams
 from . import kernel as K
+from .kernel import Acc, Par, State
 from .synthesis import TABLE_POINTS, VRDDesign, synthesize
 
 __all__ = [
+    "SPARE_TABLES",
     "TableSet",
+    "drum_design",
     "drum_table",
     "initial_acc",
     "initial_state",
@@ -53,53 +57,125 @@ def drum_table(design: VRDDesign) -> np.ndarray:
     return np.stack([torque, cumulative])
 
 
-class TableSet:
-    """The drum tables of a batch, one row per distinct design (most batches need one)."""
+#: Drum tables a :class:`TableSet` keeps for designs no lander uses any more, so that a design
+#: that comes back (a domain that draws from a few drums) finds its table; beyond this the least
+#: recently released is dropped and its row reused.
+SPARE_TABLES = 64
 
-    def __init__(self) -> None:
-        self._rows: list[np.ndarray] = [np.zeros((2, TABLE_POINTS))]
-        self._index: dict[int, int] = {}
-        self._designs: list[VRDDesign] = []  # keeps ids alive
-        self.array = np.stack(self._rows)
+
+class TableSet:
+    """The drum tables of a batch, one row of ``array`` per design in use (most batches need one).
+
+    Row 0 is the no-drum row of the other spring models. A batch whose landers change designs
+    (a domain that draws a drum parameter) *acquires* the row of a lander's new design and
+    *releases* the old one: a row no lander uses stays cached for :data:`SPARE_TABLES` releases
+    and is then reused, so the set holds at most (landers + SPARE_TABLES + 1) rows however many
+    designs pass through it. ``array`` grows in place by doubling (read it at each kernel call).
+    Rows registered with :meth:`row_for` alone, without :meth:`acquire`, count as released.
+    """
+
+    def __init__(self, spare: int = SPARE_TABLES) -> None:
+        if int(spare) < 1:
+            raise ValueError(f"spare = {spare!r} is outside its valid range [1, inf)")
+        self.spare = int(spare)
+        self.array = np.zeros((2, 2, TABLE_POINTS))  # rows 0 (no drum) and one free
+        self._n_rows = 1
+        self._row_of: dict[int, int] = {}  # id(design) -> row
+        self._design: list[VRDDesign | None] = [None, None]  # keeps ids alive while they have rows
+        self._users = [1, 0]  # landers holding each row (row 0 is never released)
+        self._released: OrderedDict[int, None] = OrderedDict()  # unused rows, oldest first
+        self._free: list[int] = []  # rows to reuse
+
+    @property
+    def n_designs(self) -> int:
+        """Drum tables held (those in use and the spare ones)."""
+        return len(self._row_of)
 
     def row_for(self, design: VRDDesign | None) -> int:
+        """The row of ``design``'s table (registered if new); 0 for no drum. A row no lander
+        has acquired stays valid for at least the next ``spare`` registrations."""
         if design is None:
             return 0
-        key = id(design)
-        if key not in self._index:
-            self._designs.append(design)
-            self._rows.append(drum_table(design))
-            self._index[key] = len(self._rows) - 1
-            self.array = np.stack(self._rows)
-        return self._index[key]
+        row = self._register(design)
+        if self._users[row] == 0:
+            self._released[row] = None
+            self._released.move_to_end(row)  # the most recently used
+            self._drop_spare()
+        return row
+
+    def acquire(self, design: VRDDesign | None) -> int:
+        """The row of ``design``'s table, held for one more user until :meth:`release`."""
+        if design is None:
+            return 0
+        row = self._register(design)
+        self._users[row] += 1
+        self._released.pop(row, None)
+        return row
+
+    def release(self, row: int) -> None:
+        """One user fewer of ``row`` (one that :meth:`acquire` gave)."""
+        if row == 0:
+            return
+        self._users[row] -= 1
+        if self._users[row] == 0:
+            self._released[row] = None
+            self._drop_spare()
+
+    def _register(self, design: VRDDesign) -> int:
+        row = self._row_of.get(id(design))
+        if row is None:
+            row = self._new_row()
+            self.array[row] = drum_table(design)
+            self._design[row] = design
+            self._row_of[id(design)] = row
+        return row
+
+    def _new_row(self) -> int:
+        if self._free:
+            return self._free.pop()
+        if self._n_rows == self.array.shape[0]:
+            grown = np.zeros((2 * self._n_rows, *self.array.shape[1:]))
+            grown[: self._n_rows] = self.array
+            self.array = grown
+            self._design.extend([None] * self._n_rows)
+            self._users.extend([0] * self._n_rows)
+        self._n_rows += 1
+        return self._n_rows - 1
+
+    def _drop_spare(self) -> None:
+        while len(self._released) > self.spare:
+            row, _ = self._released.popitem(last=False)
+            del self._row_of[id(self._design[row])]
+            self._design[row] = None
+            self._free.append(row)
 
 
 def pack_params(params: LanderParams, table_row: int = 0) -> np.ndarray:
     """The kernel's parameter row for ``params`` (the drum table must sit at ``table_row``)."""
     m0, k, design = spring_torque_parameters(params)
     row = np.zeros(K.N_PARAMS)
-    row[K.P_MC] = params.chassis_mass_per_leg_kg
-    row[K.P_ML] = params.leg_mass_kg
-    row[K.P_A] = params.leg_com_distance_m
-    row[K.P_JQ] = params.leg_inertia_about_com_kgm2
-    row[K.P_S] = params.leg_length_m
-    row[K.P_TH0] = params.rest_angle_rad
-    row[K.P_PHI_END] = params.stroke_angle_rad
-    row[K.P_KGD] = params.ground_stiffness_N_per_m
-    row[K.P_CGD] = params.ground_damping_Ns_per_m
-    row[K.P_MU] = params.ground_friction
-    row[K.P_VTOL] = params.friction_velocity_tolerance_m_s
-    row[K.P_G] = params.gravity_m_s2
-    row[K.P_SPRING] = K.SPRING_CODES[params.spring_model]
-    row[K.P_M0] = m0
-    row[K.P_K] = k
-    row[K.P_F] = params.preload_sharpness_per_rad
-    row[K.P_KEND] = params.end_stop_stiffness_Nm_per_rad
-    row[K.P_CEND] = params.end_stop_damping_Nms_per_rad
-    row[K.P_TABLE] = table_row
-    row[K.P_TABLE_DPHI] = params.stroke_angle_rad / (TABLE_POINTS - 1)
+    row[Par.MC] = params.chassis_mass_per_leg_kg
+    row[Par.ML] = params.leg_mass_kg
+    row[Par.A] = params.leg_com_distance_m
+    row[Par.JQ] = params.leg_inertia_about_com_kgm2
+    row[Par.S] = params.leg_length_m
+    row[Par.TH0] = params.rest_angle_rad
+    row[Par.PHI_END] = params.stroke_angle_rad
+    row[Par.KGD] = params.ground_stiffness_N_per_m
+    row[Par.CGD] = params.ground_damping_Ns_per_m
+    row[Par.MU] = params.ground_friction
+    row[Par.VTOL] = params.friction_velocity_tolerance_m_s
+    row[Par.G] = params.gravity_m_s2
+    row[Par.SPRING] = K.SPRING_CODES[params.spring_model]
+    row[Par.M0] = m0
+    row[Par.K] = k
+    row[Par.F] = params.preload_sharpness_per_rad
+    row[Par.KEND] = params.end_stop_stiffness_Nm_per_rad
+    row[Par.CEND] = params.end_stop_damping_Nms_per_rad
+    row[Par.TABLE] = table_row
+    row[Par.TABLE_DPHI] = params.stroke_angle_rad / (TABLE_POINTS - 1)
     if design is not None and params.spring_model == "vrd":
-        row[K.P_TABLE_DPHI] = design.phi_grid[1] - design.phi_grid[0]
+        row[Par.TABLE_DPHI] = design.phi_grid[1] - design.phi_grid[0]
     return row
 
 
@@ -110,25 +186,31 @@ def initial_state(params: LanderParams) -> np.ndarray:
     at zero torque), so the leg is at rest at varphi = 0 and the foot touches the ground when
     the hinge is at s sin(-theta_0).
     """
-    y_touch = -params.leg_length_m * math.sin(params.rest_angle_rad)
-    return np.array([y_touch, -params.touchdown_speed_m_s, 0.0, 0.0])
+    state = np.zeros(len(State))
+    state[State.Y] = -params.leg_length_m * math.sin(params.rest_angle_rad)
+    state[State.VY] = -params.touchdown_speed_m_s
+    return state
 
 
 def initial_acc(state: np.ndarray | None = None) -> np.ndarray:
     """A fresh accumulator row (metrics running maxima start at -inf where that matters)."""
     acc = np.zeros(K.N_ACC)
-    acc[K.A_PEAK_DEC] = -np.inf
-    acc[K.A_PEAK_DEC_STROKE] = -np.inf
-    acc[K.A_PEAK_SF] = -np.inf
-    acc[K.A_T_BOTTOM] = -1.0
-    acc[K.A_Y_MIN] = np.inf if state is None else state[0]
-    acc[K.A_Y_INV] = np.nan
-    acc[K.A_T_INV] = np.nan
-    acc[K.A_Y_MAX_POST] = -np.inf
+    acc[Acc.PEAK_DEC] = -np.inf
+    acc[Acc.PEAK_DEC_STROKE] = -np.inf
+    acc[Acc.PEAK_SF] = -np.inf
+    acc[Acc.T_BOTTOM] = -1.0
+    acc[Acc.Y_MIN] = np.inf if state is None else state[State.Y]
+    acc[Acc.Y_INV] = np.nan
+    acc[Acc.T_INV] = np.nan
+    acc[Acc.Y_MAX_POST] = -np.inf
     return acc
+
+
+def drum_design(params: LanderParams) -> VRDDesign | None:
+    """The synthesised drum whose table the kernel reads for ``params`` (None: no table)."""
+    return synthesize(params) if params.spring_model == "vrd" else None
 
 
 def pack(params: LanderParams, tables: TableSet) -> np.ndarray:
     """The parameter row for ``params``, registering its drum in ``tables`` when it has one."""
-    design = synthesize(params) if params.spring_model == "vrd" else None
-    return pack_params(params, tables.row_for(design))
+    return pack_params(params, tables.row_for(drum_design(params)))
