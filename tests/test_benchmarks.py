@@ -32,7 +32,7 @@ def test_bench_physics_reports_every_figure(capsys):
         assert positive(res[key])
     # the timed drop is the core's default drop
     assert res["substeps_per_drop"] == round(res["duration_s"] / res["sim_dt"])
-    assert res["numba_threads"] >= 1 and res["cpu_count"] >= 1
+    assert res["threads"] >= 1 and res["cpu_count"] >= 1
 
 
 @pytest.mark.slow
