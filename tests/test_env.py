@@ -64,6 +64,24 @@ def test_the_module_imports_without_stable_baselines3():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
+def test_the_adapter_is_an_attribute_of_the_package_imported_on_use():
+    """``vrd_gym.sb3.make_vec_env`` after a plain ``import vrd_gym``; importing the package
+    imports neither the adapter nor stable-baselines3 nor torch."""
+    code = (
+        "import sys, vrd_gym\n"
+        "assert 'vrd_gym.sb3' not in sys.modules and 'vrd_gym.policies' not in sys.modules\n"
+        "assert callable(vrd_gym.sb3.make_vec_env) and vrd_gym.policies.rollout\n"
+        "assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules\n"
+        "try:\n"
+        "    vrd_gym.no_such_room\n"
+        "except AttributeError as err:\n"
+        "    assert 'no_such_room' in str(err)\n"
+        "else:\n"
+        "    raise AssertionError('no AttributeError')\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
 # ------------------------------------------------------------------------ conformance --
 @pytest.mark.parametrize(
     "kwargs",

@@ -85,6 +85,41 @@ def test_bitwise_identical_to_dummy_vec_env_of_single_envs():
                 assert a["peak_over_best"] == b["peak_over_best"]
 
 
+def test_get_attr_set_attr_env_method_and_env_is_wrapped_honour_indices():
+    """The adapter's sub-environment calls give what DummyVecEnv of single envs gives, for
+    every form of ``indices`` (None, an int, a list, negative)."""
+    kwargs = dict(domain="table5", max_episode_steps=30)
+    ours = vrd_gym.sb3.make_vec_env(3, seed=2, render_mode="rgb_array", **kwargs)
+    ref = DummyVecEnv([lambda: VRDLanderEnv(render_mode="rgb_array", **kwargs)
+                       for _ in range(3)])
+    ref.seed(2)
+    ours.reset()
+    ref.reset()
+    actions = np.random.default_rng(3).uniform(-1, 1, (3, 2)).astype(np.float32)
+    for _ in range(10):
+        ours.step(actions)
+        ref.step(actions)
+    for indices in (None, 1, [2, 0], [-1]):
+        assert ours.get_attr("params", indices) == ref.get_attr("params", indices)
+        assert ours.get_attr("render_mode", indices) == ref.get_attr("render_mode", indices)
+        for a, b in zip(ours.env_method("render", indices=indices),
+                        ref.env_method("render", indices=indices), strict=True):
+            np.testing.assert_array_equal(a, b)
+        for a, b in zip(ours.env_method("episode_info", indices=indices),
+                        ref.env_method("episode_info", indices=indices), strict=True):
+            assert a.keys() == b.keys()
+            np.testing.assert_array_equal(list(a.values()), list(b.values()))
+        assert ours.env_is_wrapped(gym.Wrapper, indices) == ref.env_is_wrapped(gym.Wrapper,
+                                                                               indices)
+    for venv in (ours, ref):
+        venv.set_attr("label", "first", indices=0)
+        venv.set_attr("label", "rest", indices=[1, 2])
+        assert venv.get_attr("label") == ["first", "rest", "rest"]
+        assert venv.get_attr("label", [2]) == ["rest"]
+    with pytest.raises(IndexError, match="indices"):
+        ours.get_attr("params", [3])
+
+
 @pytest.mark.training
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_ppo_and_sac_train_on_it(algo):

@@ -33,9 +33,12 @@ KWARGS = dict(domain="table5", observe_params=True, sensor_noise=0.01, drop_heig
 @pytest.mark.slow
 @pytest.mark.parametrize(("parallel", "mode"), [
     (False, AutoresetMode.NEXT_STEP), (True, AutoresetMode.NEXT_STEP),
-    (False, AutoresetMode.SAME_STEP),
+    (False, AutoresetMode.SAME_STEP), (False, AutoresetMode.DISABLED),
 ])
 def test_bitwise_identical_to_single_environments(parallel, mode):
+    """Every autoreset mode against SyncVectorEnv of single environments in the same mode (in
+    the disabled one, the ended sub-environments reset by ``options["reset_mask"]`` at once,
+    as SyncVectorEnv requires)."""
     n, seed = 5, 42
     native = gym.make_vec(ENV_ID, num_envs=n, parallel=parallel, autoreset_mode=mode, **KWARGS)
     assert isinstance(native.unwrapped, VRDLanderVectorEnv)
@@ -55,8 +58,15 @@ def test_bitwise_identical_to_single_environments(parallel, mode):
         out_b = sync.step(actions)
         for x, y in zip(out_a, out_b):
             assert same(x, y), f"step {step}"
-        endings += int(np.sum(out_a[2] | out_a[3]))
+        done = out_a[2] | out_a[3]
+        endings += int(np.sum(done))
+        if mode is AutoresetMode.DISABLED and done.any():
+            out_a = native.reset(options={"reset_mask": done.copy()})
+            out_b = sync.reset(options={"reset_mask": done.copy()})
+            assert same(out_a[0], out_b[0]) and same(out_a[1], out_b[1]), f"reset {step}"
     assert endings >= 2 * n  # several autoresets were compared, terminations and truncations
+    assert native.autoreset_mode is sync.autoreset_mode is mode
+    assert native.metadata["autoreset_mode"] is sync.metadata["autoreset_mode"] is mode
 
 
 def test_equivalence_checked_by_gymnasium_env_match():
@@ -217,3 +227,104 @@ def test_reset_mask_resets_only_the_masked_sub_environments():
     assert obs[0, 8] == 0.0 and envs.params[1:] == before[1:] and envs.params[0] != before[0]
     with pytest.raises(ValueError, match="reset_mask"):
         envs.reset(options={"reset_mask": np.array([1, 0, 0])})
+
+
+def test_call_get_attr_and_set_attr_as_sync_vector_env():
+    """call, get_attr and set_attr reach the sub-environments as SyncVectorEnv's do: the same
+    values, frames and return types, and the same refusal of a wrong number of values."""
+    n, kwargs = 3, dict(domain="table5", max_episode_steps=40)
+    native = VRDLanderVectorEnv(n, render_mode="rgb_array", **kwargs)
+    sync = SyncVectorEnv([lambda: VRDLanderEnv(render_mode="rgb_array", **kwargs)
+                          for _ in range(n)])
+    native.reset(seed=4)
+    sync.reset(seed=4)
+    actions = np.random.default_rng(1).uniform(-1, 1, (n, 2))
+    for _ in range(12):
+        native.step(actions)
+        sync.step(actions)
+    frames = native.call("render")
+    assert type(frames) is tuple and len(frames) == n
+    assert same(frames, sync.call("render")) and same(frames, native.render())
+    for name in ("params", "action_space", "observation_space", "render_mode"):
+        got = native.get_attr(name)
+        assert type(got) is tuple and got == sync.get_attr(name), name
+    assert [repr(c) for c in native.get_attr("config")] == [repr(c) for c in
+                                                            sync.get_attr("config")]
+    assert same(native.get_attr("state"), sync.get_attr("state"))
+    infos = native.call("episode_info")
+    assert type(infos) is tuple and len(infos) == n
+    assert all(same(a, b) for a, b in zip(infos, sync.call("episode_info")))
+    draws = [rng.bit_generator.state for rng in native.get_attr("np_random")]
+    assert draws == [rng.bit_generator.state for rng in sync.get_attr("np_random")]
+
+    # attributes of their own, one value each or one for all; the spaces and state are not set
+    for envs in (native, sync):
+        envs.set_attr("label", ["a", "b", "c"])
+        assert envs.get_attr("label") == ("a", "b", "c")
+        envs.set_attr("label", "z")
+        assert envs.call("label") == ("z",) * n
+        envs.set_attr("params", list(reversed(envs.get_attr("params"))))
+        with pytest.raises(ValueError, match="Values must be a list or tuple with length"):
+            envs.set_attr("label", [1, 2])
+        with pytest.raises(AttributeError):
+            envs.get_attr("no_such_attribute")
+    assert native.get_attr("params") == sync.get_attr("params")
+    seeded = [np.random.default_rng(k) for k in range(n)]
+    native.set_attr("np_random", seeded)
+    assert native.get_attr("np_random") == tuple(seeded)
+    native.set_attr("render_mode", None)  # a shared setting: one value for all
+    assert native.render_mode is None
+    with pytest.warns(UserWarning, match="without specifying any render mode"):
+        assert native.call("render") == (None,) * n
+    with pytest.raises(ValueError, match="render_mode.*one value for all"):
+        native.set_attr("render_mode", ["rgb_array", None, None])
+    with pytest.raises(AttributeError, match="state"):
+        native.set_attr("state", np.zeros(4))
+    with pytest.raises(AttributeError, match=r"envs\.reset"):
+        native.call("reset")  # the vector environment's own, not a sub-environment's
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP,
+                                  AutoresetMode.DISABLED])
+def test_autoreset_mode_is_metadata_and_a_read_only_attribute(mode):
+    envs = gym.make_vec(ENV_ID, num_envs=2, autoreset_mode=mode.value)
+    assert envs.autoreset_mode is mode and envs.metadata["autoreset_mode"] is mode
+    with pytest.raises(AttributeError):
+        envs.autoreset_mode = AutoresetMode.NEXT_STEP
+
+
+@pytest.mark.parametrize(("actions", "problem"), [
+    (np.zeros((2, 3)), r"shape \(2, 3\)"),
+    (np.zeros(6), r"shape \(6,\)"),
+    (np.zeros((3, 2, 1)), r"shape \(3, 2, 1\)"),
+    (np.zeros((3, 2), complex), "dtype complex128"),
+    (np.zeros((3, 2), bool), "dtype bool"),
+    (np.full((3, 2), "a"), "dtype <U1"),
+    ([[0.0, 0.0], [0.0]], "not a rectangular array"),
+])
+def test_a_wrong_action_batch_is_refused_never_reshaped_or_cast(actions, problem):
+    envs = VRDLanderVectorEnv(3)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"^actions must be a real array of shape \(3, 2\) "
+                                         rf"\(float32 or float64\); got .*{problem}") as err:
+        envs.step(actions)
+    assert "\n" not in str(err.value)
+
+
+def test_action_batches_that_are_accepted():
+    """Lists, integers, float32 and strided views of a (3, 2) batch give the same step."""
+    base = np.array([[0.5, -0.2], [0.0, 1.0], [-1.0, 0.3]])
+    wide = np.zeros((3, 4))
+    wide[:, ::2] = base  # a strided (3, 2) view
+    outs = []
+    for actions in (base, base.astype(np.float32).astype(np.float64), base.tolist(),
+                    wide[:, ::2], np.asfortranarray(base)):
+        envs = VRDLanderVectorEnv(3)
+        envs.reset(seed=0)
+        outs.append(envs.step(actions))
+    for out in outs[1:]:
+        assert all(same(x, y) for x, y in zip(outs[0], out))
+    envs = VRDLanderVectorEnv(3)
+    envs.reset(seed=0)
+    obs, rew, *_ = envs.step(np.zeros((3, 2), np.int64))
+    assert obs.shape == (3, 9) and np.isfinite(rew).all()

@@ -9,6 +9,7 @@ policies (``vrd_gym.policies``: passive designs, heuristics, trained agents, the
 ``docs/architecture.md`` maps the rooms.
 """
 
+import importlib
 from typing import Any
 
 import gymnasium as _gym
@@ -46,10 +47,18 @@ __all__ = [
 ]
 
 
+#: The rooms above the simulation, imported on first use (``vrd_gym.sb3.make_vec_env`` after
+#: ``import vrd_gym``), so that importing the package stays cheap and never imports their
+#: optional dependencies.
+_LAZY_MODULES = ("envs", "policies", "benchmark", "sb3")
+
+
 def __getattr__(name: str) -> Any:
-    # The environment classes are imported on first use only.
+    # The environment classes and the upper rooms are imported on first use only.
     if name in ("VRDLanderEnv", "VRDLanderVectorEnv"):
         from . import envs
 
         return getattr(envs, name)
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module 'vrd_gym' has no attribute {name!r}")

@@ -7,9 +7,14 @@ same-step autoreset mode underneath), with stable-baselines3's conventions: ``st
 last observation is ``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]``
 tells a time limit from a real end, and the episode's metrics are in ``infos[i]`` as well.
 
-stable-baselines3 (and so torch) is imported only when :func:`make_vec_env` is called::
+stable-baselines3 (and so torch) is imported only when :func:`make_vec_env` is called, and
+this module only on first use of ``vrd_gym.sb3``::
 
     from stable_baselines3 import PPO
+    import vrd_gym
+
+    venv = vrd_gym.sb3.make_vec_env(8, seed=0)
+    # or
     from vrd_gym.sb3 import make_vec_env
 
     venv = make_vec_env(8, seed=0, domain="table5")
@@ -21,7 +26,7 @@ stable-baselines3 (and so torch) is imported only when :func:`make_vec_env` is c
 from __future__ import annotations
 
 import functools
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -84,35 +89,42 @@ def _adapter_class() -> type:
         def close(self) -> None:
             self.venv.close()
 
+        # A sub-environment is the vector environment's (``VRDLanderVectorEnv.call``): its own
+        # params, np_random, state, spaces, render() and episode_info(), the attributes set
+        # on it, and the settings all share.
         def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            value = getattr(self.venv, attr_name)
-            if attr_name == "params":
-                return [value[i] for i in self._get_indices(indices)]
-            return [value for _ in self._get_indices(indices)]
+            return [self.venv._sub_attr(i, attr_name) for i in self._indices(indices)]
 
         def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            setattr(self.venv, attr_name, value)
+            self.venv._set_sub_attr(attr_name, {i: value for i in self._indices(indices)})
 
         def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
                        **method_kwargs: Any) -> list[Any]:
-            if method_name == "episode_info":
-                return [self.venv.episode_info(i) for i in self._get_indices(indices)]
-            method = getattr(self.venv, method_name)
-            return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+            return [self.venv._sub_attr(i, method_name)(*method_args, **method_kwargs)
+                    for i in self._indices(indices)]
 
         def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-            return [False for _ in self._get_indices(indices)]
+            # the sub-environments are rows of one batch: no Gymnasium wrapper is around them
+            return [False for _ in self._indices(indices)]
 
         def get_images(self) -> Sequence[np.ndarray | None]:
             frames = self.venv.render()
             return list(frames) if frames is not None else [None] * self.num_envs
 
-        def _get_indices(self, indices: Any) -> Iterable[int]:
-            if indices is None:
-                return range(self.num_envs)
-            if isinstance(indices, int):
-                return [indices]
-            return indices
+        def _indices(self, indices: Any) -> list[int]:
+            """``indices`` (None: all, an int, or an iterable of ints) as sub-environment
+            numbers, negative ones counted from the end; an IndexError names one out of
+            range."""
+            every = range(self.num_envs)
+            picked = self._get_indices(indices)
+            try:
+                return [every[i] for i in picked]
+            except IndexError:
+                raise IndexError(f"indices {list(self._get_indices(indices))} must be within "
+                                 f"[-{self.num_envs}, {self.num_envs})") from None
+            except TypeError:
+                raise TypeError(f"indices must be None, an int or ints; got {indices!r}") \
+                    from None
 
     return VRDLanderSB3VecEnv
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -40,6 +42,24 @@ PARALLEL_MIN_ENVS = 128
 
 _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
 _MODE_NAMES = "AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP or AutoresetMode.DISABLED"
+_NO_RENDER_MODE = (
+    "You are calling render method without specifying any render mode. You can specify the "
+    'render_mode at initialization, e.g. gym.make_vec("vrd_gym/VRDLander-v0", num_envs=2, '
+    'render_mode="rgb_array")'
+)
+#: A sub-environment's attributes (``call``) that ``set_attr`` cannot set.
+_SUB_READ_ONLY = frozenset({"state", "action_space", "observation_space", "render",
+                            "episode_info"})
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether ``a`` and ``b`` are one value (the same object, or equal)."""
+    if a is b:
+        return True
+    try:
+        return type(a) is type(b) and bool(a == b)
+    except (TypeError, ValueError):  # e.g. arrays of several elements
+        return False
 
 
 class VRDLanderVectorEnv(VectorEnv):
@@ -51,7 +71,8 @@ class VRDLanderVectorEnv(VectorEnv):
     environment does: the vector environment is bitwise identical to ``num_envs`` single
     environments reset with those seeds (observations, rewards, flags and infos).
 
-    Autoreset is ``AutoresetMode.NEXT_STEP`` (declared in ``metadata["autoreset_mode"]``): the
+    Autoreset is ``AutoresetMode.NEXT_STEP`` (declared in ``metadata["autoreset_mode"]`` and
+    the attribute ``autoreset_mode``, as ``SyncVectorEnv`` has them): the
     step after a sub-environment terminates or truncates resets it, ignores its action, and
     returns its first observation with reward 0 and both flags False. ``autoreset_mode=
     AutoresetMode.SAME_STEP`` resets in the same step instead and puts the final observation
@@ -80,6 +101,10 @@ class VRDLanderVectorEnv(VectorEnv):
     same-step and the disabled mode); ``options["params"]`` may be one
     :class:`~vrd_gym.params.LanderParams` for every sub-environment or a sequence of
     ``num_envs`` of them, one each.
+
+    ``step`` takes an array of shape ``(num_envs, 2)`` of real numbers and refuses any other
+    (a batch of another shape is never reshaped). ``call``, ``get_attr`` and ``set_attr`` reach
+    the sub-environments as ``SyncVectorEnv``'s do (``call("render")`` gives the frames).
     """
 
     metadata = {
@@ -147,7 +172,7 @@ class VRDLanderVectorEnv(VectorEnv):
         self.num_envs = n
         self.max_episode_steps = cfg.max_episode_steps
         self.render_mode = render_mode
-        self.autoreset_mode = mode
+        self._autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         if parallel is not None:
             parallel = bool(parallel)
@@ -184,6 +209,8 @@ class VRDLanderVectorEnv(VectorEnv):
         self._last_obs = np.zeros((n, cfg.obs_dim), np.float32)
         self._renderer: LanderRenderer | None = None
         self._view_height = np.ones(n)
+        # what ``set_attr`` gave each sub-environment that the vector environment does not have
+        self._own_attrs: list[dict[str, Any]] = [{} for _ in range(n)]
 
     # --------------------------------------------------------------------------- API --
     def reset(
@@ -301,20 +328,58 @@ class VRDLanderVectorEnv(VectorEnv):
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode is None:
-            logger.warn(
-                "You are calling render method without specifying any render mode. You can "
-                "specify the render_mode at initialization, e.g. gym.make_vec("
-                '"vrd_gym/VRDLander-v0", num_envs=2, render_mode="rgb_array")'
-            )
+            logger.warn(_NO_RENDER_MODE)
             return None
-        if self._renderer is None:
-            self._renderer = LanderRenderer()
-        return tuple(self._frame(i) for i in range(self.num_envs))
+        return tuple(self._render_one(i) for i in range(self.num_envs))
 
-    def close_extras(self, **kwargs: Any) -> None:
-        self._renderer = None
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Sub-environment ``i``'s attribute ``name`` for every ``i``, called with ``args`` and
+        ``kwargs`` where it is a method, as ``gymnasium.vector.SyncVectorEnv.call`` does.
+
+        A sub-environment is what a single :class:`~vrd_gym.envs.lander.VRDLanderEnv` would be:
+        its own ``params``, ``np_random``, ``state``, ``action_space`` and
+        ``observation_space`` (the single spaces), its methods ``render()`` (its frame, so
+        that ``call("render")`` is ``render()``) and ``episode_info()``, the attributes that
+        :meth:`set_attr` gave it, and the settings it shares with the others (those of the
+        vector environment: ``config``, ``render_mode``, ``metadata``, ...). The vector
+        environment's own methods (``reset``, ``step``, ``close``, ``quantities``, ...) act on
+        every sub-environment at once and are called on it directly, not through ``call``.
+        """
+        results = []
+        for i in range(self.num_envs):
+            value = self._sub_attr(i, name)
+            results.append(value(*args, **kwargs) if callable(value) else value)
+        return tuple(results)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Sub-environment ``i``'s attribute ``name`` for every ``i`` (see :meth:`call`)."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
+        """Set attribute ``name`` of the sub-environments: ``values`` a list or tuple of one
+        value per sub-environment, or one value for all (``SyncVectorEnv.set_attr``).
+
+        ``params`` and ``np_random`` are each sub-environment's own, as any attribute the
+        vector environment does not have; a setting they share (an attribute of the vector
+        environment, e.g. ``render_mode``) takes one value for all, and is set on the vector
+        environment.
+        """
+        n = self.num_envs
+        if not isinstance(values, (list, tuple)):
+            values = [values for _ in range(n)]
+        if len(values) != n:
+            raise ValueError(
+                "Values must be a list or tuple with length equal to the number of "
+                f"environments. Got `{len(values)}` values for {n} environments."
+            )
+        self._set_sub_attr(name, dict(enumerate(values)))
 
     # ---------------------------------------------------------------------- extras --
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        """How ended sub-environments are reset (also ``metadata["autoreset_mode"]``)."""
+        return self._autoreset_mode
+
     def episode_info(self, index: int) -> dict[str, Any]:
         """Every metric of sub-environment ``index``'s episode so far."""
         return self.config.episode_info(self._batch, self._f, int(index))
@@ -390,13 +455,94 @@ class VRDLanderVectorEnv(VectorEnv):
         return list(given)
 
     def _coerce_actions(self, actions: Any) -> np.ndarray:
+        """``actions`` as a C-contiguous float array (num_envs, 2), or a ValueError: a batch of
+        another shape is refused, never reshaped, and complex or non-numeric values are refused,
+        never cast."""
+        expected = f"a real array of shape ({self.num_envs}, 2) (float32 or float64)"
         try:
-            a = np.asarray(actions, dtype=np.float64)
+            a = np.asarray(actions)
         except (TypeError, ValueError):
-            raise ValueError(f"actions must be numbers of shape ({self.num_envs}, 2)") from None
-        if a.size != 2 * self.num_envs:
-            raise ValueError(f"actions must have shape ({self.num_envs}, 2); got {a.shape}")
-        return np.ascontiguousarray(a.reshape(self.num_envs, 2))
+            raise ValueError(f"actions must be {expected}; got a {type(actions).__name__} "
+                             "that is not a rectangular array of numbers") from None
+        if a.dtype.kind not in "iuf":
+            raise ValueError(f"actions must be {expected}; got dtype {a.dtype}")
+        if a.shape != (self.num_envs, 2):
+            raise ValueError(f"actions must be {expected}; got shape {a.shape}")
+        return np.ascontiguousarray(a, dtype=np.float64)
+
+    def _sub_attr(self, i: int, name: str) -> Any:
+        """Attribute ``name`` of sub-environment ``i`` (see :meth:`call`)."""
+        own = self._own_attrs[i]
+        if name in own:
+            return own[name]
+        if name == "params":
+            return self.params[i]
+        if name == "np_random":
+            if self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random(None)[0]
+            return self._rngs[i]
+        if name == "state":
+            return self._batch.state[i].copy()
+        if name == "action_space":
+            return self.single_action_space
+        if name == "observation_space":
+            return self.single_observation_space
+        if name == "render":
+            return functools.partial(self._render_one, i)
+        if name == "episode_info":
+            return functools.partial(self.episode_info, i)
+        try:
+            value = getattr(self, name)
+        except AttributeError:
+            raise AttributeError(
+                f"the sub-environments of {type(self).__name__} have no attribute {name!r}"
+            ) from None
+        if inspect.ismethod(value) and value.__self__ is self:
+            raise AttributeError(
+                f"{name!r} is a method of the vector environment, which acts on all its "
+                f"sub-environments at once: call it as envs.{name}(...); the methods of a "
+                "sub-environment are render and episode_info"
+            )
+        return value
+
+    def _set_sub_attr(self, name: str, values: dict[int, Any]) -> None:
+        """Set attribute ``name`` of sub-environment ``i`` to ``values[i]`` for each ``i`` of
+        ``values`` (see :meth:`set_attr`)."""
+        if name in _SUB_READ_ONLY:
+            raise AttributeError(f"set_attr: a sub-environment's {name!r} cannot be set")
+        if name == "params":
+            for i, p in values.items():
+                if not isinstance(p, LanderParams):
+                    raise ValueError(f"set_attr: params must be LanderParams; got "
+                                     f"{type(p).__name__} for sub-environment {i}")
+            for i, p in values.items():
+                self.params[i] = p
+        elif name == "np_random":
+            for i, rng in values.items():
+                self._rngs[i] = rng
+        elif any(name in own for own in self._own_attrs) or not hasattr(self, name):
+            for i, value in values.items():
+                self._own_attrs[i][name] = value
+        else:
+            shared = getattr(self, name)
+            if inspect.ismethod(shared) and shared.__self__ is self:
+                raise AttributeError(f"set_attr: {name!r} is a method of the vector environment")
+            first = next(iter(values.values()))
+            if len(values) != self.num_envs or not all(_same(v, first) for v in values.values()):
+                raise ValueError(
+                    f"set_attr: {name!r} is one setting of all {self.num_envs} "
+                    f"sub-environments of {type(self).__name__}; give one value for all of them"
+                )
+            setattr(self, name, first)
+
+    def _render_one(self, i: int) -> np.ndarray | None:
+        """Sub-environment ``i``'s frame (what its single environment's ``render()`` gives)."""
+        if self.render_mode is None:
+            logger.warn(_NO_RENDER_MODE)
+            return None
+        if self._renderer is None:
+            self._renderer = LanderRenderer()
+        return self._frame(i)
 
     def _frame(self, i: int) -> np.ndarray:
         assert self._renderer is not None
