@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+CLIENTS_STAMP := $(VENV)/.installed-clients
 
 .PHONY: test test-fast demo bench install warm clean
 
@@ -19,13 +20,20 @@ $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m vrd_gym.warmup
 	touch $(STAMP)
 
+# the RL libraries of tests/clients/ (the [clients] extra), for the full suite; torch named again
+# so that the resolver keeps the CPU build installed above
+$(CLIENTS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet "torch==2.13.0" -e ".[test,train,report,clients]"
+	touch $(CLIENTS_STAMP)
+
 install: $(STAMP)
 
 # compile what the sources changed since the install (loads the rest from the cache)
 warm: $(STAMP)
 	$(BIN)/python -m vrd_gym.warmup
 
-test: $(STAMP)
+# the whole suite, as CI runs it (tests/clients/ included)
+test: $(CLIENTS_STAMP)
 	$(BIN)/python -m pytest -q
 
 # the quick tier for development: no slow study, no training
