@@ -330,7 +330,7 @@ class VRDLanderVectorEnv(VectorEnv):
         if self.render_mode is None:
             logger.warn(_NO_RENDER_MODE)
             return None
-        return tuple(self._render_one(i) for i in range(self.num_envs))
+        return tuple(self._frame(i) for i in range(self.num_envs))
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Sub-environment ``i``'s attribute ``name`` for every ``i``, called with ``args`` and
@@ -540,12 +540,11 @@ class VRDLanderVectorEnv(VectorEnv):
         if self.render_mode is None:
             logger.warn(_NO_RENDER_MODE)
             return None
-        if self._renderer is None:
-            self._renderer = LanderRenderer()
         return self._frame(i)
 
     def _frame(self, i: int) -> np.ndarray:
-        assert self._renderer is not None
+        if self._renderer is None:
+            self._renderer = LanderRenderer()
         st = self._batch.state[i]
         acc = self._batch.acc[i]
         row = self._f[i]
