@@ -9,7 +9,8 @@ change of the peak deceleration, of Y_d and of the largest pitch against the nex
 their error against the reference, the largest trajectory difference from the reference
 (positions over their range, angles over the largest angle range) and the energy-balance error
 relative to the initial energy. The default step (``simulation_planar.DEFAULT_PLANAR_SIM_DT``) is
-the largest at which every halving changes the peak deceleration and Y_d by less than 0.2 %.
+the largest at which every landing's peak deceleration lies within 0.2 % of the reference and every
+halving changes the peak deceleration and Y_d by less than 0.2 %.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from vrd_gym.params_planar import PlanarLanderParams
 from vrd_gym.physics.planar_reference import reference_landing
 from vrd_gym.simulation_planar import DEFAULT_PLANAR_SIM_DT, simulate_planar_landing
 
-STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
-REFERENCE_SAMPLE_S = 6.25e-6  # every step of the list lands on this grid
+STEPS = (8e-5, 4e-5, 2e-5, 1e-5, 5e-6)  # each 1 ms / n (a control step holds whole substeps)
+REFERENCE_SAMPLE_S = 5e-6  # every step of the list lands on this grid
 
 #: Touchdowns of the study: (label, planar fields, leg fields).
 TOUCHDOWNS = (
@@ -93,13 +94,16 @@ def study(duration_s: float = 0.25, steps=STEPS, springs=SPRING_MODELS,
 
 
 def largest_converged_step(rows: list[dict], bound: float = 2e-3) -> float | None:
-    """The largest step at which every case's halving changes peak and Y_d by less than bound."""
+    """The largest step at which every case's peak deceleration is within ``bound`` of the
+    reference and its halving changes peak and Y_d by less than ``bound``."""
     good = None
     for dt in sorted({r["sim_dt"] for r in rows}):
         at = [r for r in rows if r["sim_dt"] == dt and r["peak_change_on_halving"] is not None]
         if at and all(r["peak_change_on_halving"] < bound and r["Y_d_change_on_halving"] < bound
-                      for r in at):
+                      and r["peak_error_vs_reference"] < bound for r in at):
             good = dt
+        elif at:
+            break
     return good
 
 
@@ -149,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"{r['energy_error_relative']:.1e}",
                       style="bold" if r["sim_dt"] == DEFAULT_PLANAR_SIM_DT else None)
     Console(width=190).print(table)
-    print(f"largest step whose halving changes peak and Y_d by < 0.2 % everywhere: {converged}")
+    print(f"largest step within 0.2 % of the reference and of its halving everywhere: {converged}")
     return 0
 
 

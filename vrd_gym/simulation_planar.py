@@ -31,7 +31,7 @@ from .simulation import DEFAULT_DURATION_S, SimulationError
 
 #: Default integrator step of the planar core [s], from its step-size study
 #: (``python -m experiments.convergence_planar``, docs/planar_model.md §6).
-DEFAULT_PLANAR_SIM_DT = 2.5e-5
+DEFAULT_PLANAR_SIM_DT = 2e-5
 
 __all__ = [
     "DEFAULT_DURATION_S",
@@ -220,7 +220,7 @@ def simulate_planar_landing(
     """
     params = PlanarLanderParams() if params is None else params
     d, r = _controls(params, damping, ratchet)
-    n_total = _steps(duration_s, sim_dt)
+    n_total = _steps(duration_s, _check_sim_dt(sim_dt))
     batch = PlanarLanderBatch([params], sim_dt)
     if record_every is None:
         batch.step(d, r, n_total)
@@ -270,8 +270,9 @@ def simulate_planar_batch(
     """Simulate many passive landings in one batched kernel call; returns their metrics."""
     batch = PlanarLanderBatch(params, sim_dt)
     n = len(params)
+    n_total = _steps(duration_s, batch.sim_dt)
     damping = np.array([[p.leg.effective_hinge_damping] * 2 for p in params])
     engaged = np.broadcast_to(np.asarray(ratchet, dtype=bool), (2,))
-    batch.step(damping, np.broadcast_to(engaged, (n, 2)), _steps(duration_s, sim_dt))
+    batch.step(damping, np.broadcast_to(engaged, (n, 2)), n_total)
     batch.check_finite()
     return batch.all_metrics()

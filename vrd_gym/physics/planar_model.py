@@ -66,7 +66,7 @@ class Touchdown:
 
     state: np.ndarray  # (N_STATE,): exact velocities (not yet the leapfrog's half step)
     time_from_release_s: float  # release: the instant the vertical velocity was zero
-    before_nominal_s: float  # how much earlier than the nominal touchdown the first contact came
+    before_nominal_s: float  # how much before the nominal touchdown the first contact came (< 0: after)
     first_contact: str  # "leg1", "legs23" or "all" (within 1e-12 m of each other)
 
 
@@ -85,15 +85,19 @@ def _body_offsets(params: PlanarLanderParams) -> tuple[np.ndarray, float]:
 
 
 def touchdown(params: PlanarLanderParams) -> Touchdown:
-    """The state at the first foot contact (docs/planar_model.md §8).
+    """The state at the first foot contact of the ballistic fall (docs/planar_model.md §8).
 
     The lander falls as a rigid body, its legs resting on their stops: its centre of mass on a
-    parabola, its pitch turning at the constant given rate. The given velocity (horizontal
+    parabola, its pitch turning at the constant given rate. At the **nominal touchdown instant**
+    its centre of mass is where a level lander's is when that one touches the ground (above the
+    point x = 0 of the slope), with the given velocity (horizontal
     ``touchdown_horizontal_velocity_m_s``, vertical ``leg.touchdown_speed_m_s`` downwards), pitch
-    and pitch rate are those of the nominal touchdown instant, at which the lowest foot is on the
-    ground. Without pitch rate that is the first contact. With one, a foot swinging down may
-    meet the ground earlier: the fall since release is scanned and the first contact refined
-    with brentq. Raises ValueError (naming the parameters) when no such fall exists.
+    and pitch rate; its fall started at rest vertically (release). A pitched or turning lander
+    meets the ground before or after that instant: the fall is scanned from release and the
+    first contact refined with scipy's brentq. A level lander without pitch rate over flat ground
+    touches exactly at the nominal instant (the one-third model's touchdown). With a touchdown
+    speed of zero there is no fall: the lander is set down on its lowest foot, at rest.
+    Raises ValueError (naming the parameters) when no such fall exists.
     """
     leg = params.leg
     g = leg.gravity_m_s2
@@ -108,17 +112,21 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
         c, s = math.cos(psi), math.sin(psi)
         return np.array([p[0] * c - p[1] * s, p[0] * s + p[1] * c])
 
-    # nominal instant (tau = 0): O at x = 0, as low as the lowest foot allows
-    dist = [sa * rotate(psi_n, f)[0] + ca * rotate(psi_n, f)[1] for f in feet]
-    o_n = np.array([0.0, -min(dist) / ca])
-    com_n = rotate(psi_n, np.array([0.0, h_g]))  # total CoM relative to O
+    com = np.array([0.0, h_g])  # the total CoM in the body frame, above O
+    if vy_n == 0.0:  # no fall: set down on the lowest foot at the given pitch
+        dist = [sa * rotate(psi_n, f)[0] + ca * rotate(psi_n, f)[1] for f in feet]
+        o_n = np.array([0.0, -min(dist) / ca])
+    else:  # the CoM where a level lander's is at its touchdown
+        o_n = np.array([0.0, -min(sa * f[0] + ca * f[1] for f in feet) / ca])
+        o_n = o_n + (com - rotate(psi_n, com))
+    com_n = rotate(psi_n, com)
 
     def o_at(tau: float) -> tuple[np.ndarray, float]:
         """O and the pitch at tau: the CoM on its parabola, the body turning about it (written
         so that tau = 0 gives the nominal O to the bit)."""
         psi = psi_n + omega * tau
         fall = np.array([vx * tau, vy_n * tau - 0.5 * g * tau * tau])
-        return o_n + fall + (com_n - rotate(psi, np.array([0.0, h_g]))), psi
+        return o_n + fall + (com_n - rotate(psi, com)), psi
 
     def foot_distance(tau: float, k: int) -> float:
         o, psi = o_at(tau)
@@ -128,38 +136,39 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
     def lowest(tau: float) -> float:
         return min(foot_distance(tau, 0), foot_distance(tau, 1))
 
-    # the lowest foot must be approaching the ground at the nominal instant
-    k_low = int(np.argmin(dist))
-    eps = 1e-7
-    approach = (foot_distance(eps, k_low) - foot_distance(-eps, k_low)) / (2 * eps)
-    if approach > 1e-9:
-        raise ValueError(
-            f"touchdown_horizontal_velocity_m_s = {vx!r} with slope_deg = {params.slope_deg!r} "
-            f"moves the lowest foot away from the ground at {approach:.3g} m/s (it never lands); "
-            "valid: a normal approach speed >= 0 (less downhill speed or a larger touchdown speed)")
-    tau_r = vy_n / g  # release: vertical velocity zero (<= 0)
+    def where(tau: float) -> str:
+        return (f"touchdown_pitch_deg = {params.touchdown_pitch_deg!r}, "
+                f"touchdown_pitch_rate_deg_s = {params.touchdown_pitch_rate_deg_s!r}, "
+                f"touchdown_horizontal_velocity_m_s = {vx!r}, slope_deg = {params.slope_deg!r}")
+
     tau_star = 0.0
-    if tau_r < 0.0:
+    if vy_n == 0.0:
+        if lowest(1e-9) > 1e-12:
+            raise ValueError(
+                f"with a touchdown speed of 0 the lowest foot leaves the ground ({where(0.0)}); "
+                "valid: a normal approach speed >= 0")
+    else:
+        tau_r = vy_n / g  # release: the vertical velocity was zero
         if lowest(tau_r) <= 0.0:
             raise ValueError(
-                f"no ballistic fall reaches this touchdown: at release ({-tau_r:.4g} s before) "
-                f"the lander would lie inside the slope (touchdown_horizontal_velocity_m_s = "
-                f"{vx!r}, slope_deg = {params.slope_deg!r}, touchdown_pitch_rate_deg_s = "
-                f"{params.touchdown_pitch_rate_deg_s!r}); valid: a smaller downhill velocity or "
-                "pitch rate")
-        if omega != 0.0:
-            taus = np.linspace(tau_r, 0.0, FALL_SCAN_POINTS)
-            values = np.array([lowest(t) for t in taus[:-1]])
-            hit = np.flatnonzero(values <= 0.0)
-            if hit.size:
-                k = int(hit[0])
-                lo, hi = float(taus[k - 1]), float(taus[k])
-                roots = []
-                for f in range(2):
-                    if foot_distance(hi, f) <= 0.0 < foot_distance(lo, f):
-                        roots.append(brentq(foot_distance, lo, hi, args=(f,), xtol=1e-15,
-                                            rtol=4 * np.finfo(float).eps))
-                tau_star = min(roots)
+                f"no ballistic fall reaches the ground from above: at release ({-tau_r:.4g} s "
+                f"before the nominal touchdown) a foot would lie inside the slope ({where(tau_r)}); "
+                "valid: a smaller pitch, pitch rate or downhill velocity, or a larger touchdown "
+                "speed")
+        # the first contact lies between release and the instant the CoM has fallen well past
+        # the level lander's touchdown height
+        tau_end = max(0.05, 0.3 / -vy_n)
+        taus = np.concatenate([np.linspace(tau_r, 0.0, FALL_SCAN_POINTS),
+                               np.linspace(0.0, tau_end, FALL_SCAN_POINTS)[1:]])
+        hit = next((k for k, t in enumerate(taus) if lowest(float(t)) <= 0.0), None)
+        if hit is None:
+            raise ValueError(f"the lander never reaches the ground ({where(tau_end)}); valid: a "
+                             "normal approach speed > 0")
+        lo, hi = float(taus[hit - 1]), float(taus[hit])
+        roots = [brentq(foot_distance, lo, hi, args=(f,), xtol=1e-15,
+                        rtol=4 * np.finfo(float).eps)
+                 for f in range(2) if foot_distance(hi, f) <= 0.0 < foot_distance(lo, f)]
+        tau_star = min(roots)
     o, psi = o_at(tau_star)
     vo = np.array([vx, vy_n - g * tau_star]) + omega * h_g * np.array([math.cos(psi),
                                                                         math.sin(psi)])
@@ -172,7 +181,8 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
     state[PK.STATE.VPITCH] = omega
     d = [foot_distance(tau_star, f) for f in range(2)]
     first = "all" if abs(d[0] - d[1]) < 1e-12 else ("leg1" if d[0] < d[1] else "legs23")
-    return Touchdown(state, tau_star - tau_r, -tau_star, first)
+    release = vy_n / g
+    return Touchdown(state, tau_star - release, -tau_star, first)
 
 
 def initial_acc(params: PlanarLanderParams, state: np.ndarray, tables: np.ndarray,
