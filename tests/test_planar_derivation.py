@@ -28,7 +28,7 @@ def _hand(params: PlanarLanderParams, q, u, alpha):
     geo = PK._geometry(q[0], q[1], cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt,
                        sa, ca)
     (mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2, d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1,
-     jtp2, jtt2, jz2, xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2) = geo
+     jtp2, jtt2, jz2, xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2) = geo[:29]
     jj = ml * a * a + jq
     mass = np.array([
         [mt, 0.0, mxp, mx1, mx2],

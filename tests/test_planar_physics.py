@@ -109,14 +109,24 @@ def test_ratchets_hold_the_legs_they_are_engaged_on():
 
 
 def test_no_adhesion_with_a_stiff_ground_damper():
-    """A ground damper far stiffer than the foot's inertia at the step never pulls a foot."""
+    """A ground damper far stiffer than a foot's inertia over one step can pull only in the one
+    step a foot leaves the ground (the contact is decided at the step's start, as in the first
+    core), never two steps running: no foot stays held to the ground (docs §6)."""
     params = PlanarLanderParams(slope_deg=-15.0).with_leg(drop_height_m=0.1,
                                                          ground_damping_Ns_per_m=300.0)
     batch = PlanarLanderBatch([params])
     damping = np.full((1, 2), 0.01)
-    for _ in range(2000):
+    last = np.zeros(2, bool)
+    pulled = pushed = 0.0
+    for _ in range(4000):
         batch.step(damping, np.zeros((1, 2), bool), 1)
-        assert batch.acc[0, PK.ACC.FN1] >= 0.0 and batch.acc[0, PK.ACC.FN23] >= 0.0
+        forces = batch.acc[0, [PK.ACC.FN1, PK.ACC.FN23]]
+        now = forces < 0.0
+        assert not np.any(now & last)
+        last = now
+        pulled += -forces[now].sum()
+        pushed += forces[~now].sum()
+    assert pulled < 0.02 * pushed
 
 
 def test_touchdown_is_the_first_contact_of_the_ballistic_fall():

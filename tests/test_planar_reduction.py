@@ -24,7 +24,8 @@ STEP = 5e-5  # the one-third core's default step; the planar one is run at the s
 
 def _compare(params: PlanarLanderParams, duration_s: float, ratchet: bool = False):
     """Largest relative differences of the metrics and of the trajectories, and whether the
-    one-third kernel let its ground damper pull in some step (its ground force negative)."""
+    one-third kernel let its ground damper pull in some step (its ground force negative: the
+    planar kernel does the same in that step, and keeps the contact off in the next, docs §6)."""
     planar = simulate_planar_landing(params, sim_dt=STEP, duration_s=duration_s, record_every=1,
                                      ratchet=ratchet)
     third = simulate_drop(params.leg, sim_dt=STEP, duration_s=duration_s, record_every=1,
@@ -69,16 +70,6 @@ def test_flat_vertical_level_landing_is_the_one_third_model(spring, damped, mu):
     # makes the symmetric flight parametrically unstable, a mode the one-third model lacks)
     worst, traj, out_of_plane, pulled, planar, third = _compare(params, 0.2)
     assert third.metrics.inverted and third.metrics.lifted_off
-    if pulled:
-        # the one-third kernel let its ground damper pull in the step a foot left the ground; the
-        # planar kernel drops such a contact (docs §6): they agree up to that step
-        first = int(np.flatnonzero(third.ground_force[1:] < 0.0)[0])
-        s = planar.states[: first + 1]
-        assert np.abs(s[:, PK.STATE.Y] - third.y[: first + 1]).max() < BOUND * np.ptp(third.y)
-        assert np.abs(s[:, PK.STATE.PHI1] - third.phi[: first + 1]).max() < BOUND
-        for name in ("peak_deceleration", "Y_d", "E_d", "deceleration_time", "eta_E_eff"):
-            assert worst[name] < BOUND, (name, worst[name])
-        return
     bad = {k: v for k, v in worst.items() if v > BOUND}
     assert not bad, bad
     assert max(traj.values()) < BOUND, traj

@@ -14,7 +14,9 @@ from collections.abc import Sequence
 
 from .jsonsafe import json_safe
 from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams, resolve_gravity
+from .params_planar import SOIL_MODELS, PlanarLanderParams
 from .simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, SimulationError, simulate_drop
+from .simulation_planar import DEFAULT_PLANAR_SIM_DT, simulate_planar_landing
 
 __all__ = ["main"]
 
@@ -61,11 +63,22 @@ _OPTION_FIELDS = {
 }
 
 
+#: option -> PlanarLanderParams field (the planar model's own; --planar only)
+_PLANAR_OPTION_FIELDS = {
+    "slope": "slope_deg",
+    "horizontal_velocity": "touchdown_horizontal_velocity_m_s",
+    "pitch": "touchdown_pitch_deg",
+    "pitch_rate": "touchdown_pitch_rate_deg_s",
+    "soil_restitution": "soil_restitution",
+}
+
+
 def _add_simulate(sub) -> None:
     p = sub.add_parser(
         "simulate",
         help="run one drop and print its metrics",
-        description="Simulate one landing of the one-third lander model (Table 2 by default).",
+        description="Simulate one landing of the one-third lander model (Table 2 by default), "
+                    "or with --planar of the three-legged lander on a slope.",
     )
     p.add_argument("--spring", choices=SPRING_MODELS, default="vrd", help="spring model (Sec 3.3)")
     p.add_argument("--undamped", action="store_true", help="no hinge damping (c = 0)")
@@ -87,11 +100,30 @@ def _add_simulate(sub) -> None:
     p.add_argument("--ground-friction", type=_float("--ground-friction"), metavar="MU")
     p.add_argument("--ratchet", action="store_true",
                    help="ratchet engaged from touchdown on (the leg compresses but never returns)")
-    p.add_argument("--sim-dt", type=_float("--sim-dt"), default=DEFAULT_SIM_DT, metavar="S",
-                   help=f"integrator step [s] (default {DEFAULT_SIM_DT:g})")
+    planar = p.add_argument_group("the planar (3 d.o.f.) model, docs/planar_model.md")
+    planar.add_argument("--planar", action="store_true",
+                        help="the three-legged lander in its plane of symmetry (slopes, tip-over)")
+    planar.add_argument("--slope", type=_float("--slope"), metavar="DEG",
+                        help="ground slope [deg]; > 0 falls towards leg 1 (1-2 mode), < 0 towards "
+                             "legs 2-3 (2-1 mode); default 0")
+    planar.add_argument("--horizontal-velocity", type=_float("--horizontal-velocity"),
+                        metavar="M/S", help="touchdown velocity towards leg 1 [m/s]; default 0")
+    planar.add_argument("--pitch", type=_float("--pitch"), metavar="DEG",
+                        help="touchdown pitch [deg], > 0 lifts leg 1; default 0")
+    planar.add_argument("--pitch-rate", type=_float("--pitch-rate"), metavar="DEG/S",
+                        help="pitch rate during the fall [deg/s]; default 0")
+    planar.add_argument("--soil", choices=SOIL_MODELS, default=None,
+                        help="ground model: the paper's spring-damper (default) or a plastic soil")
+    planar.add_argument("--soil-restitution", type=_float("--soil-restitution"), metavar="E",
+                        help="coefficient of restitution of the plastic soil (0, 1]; default 0.5")
+    p.add_argument("--sim-dt", type=_float("--sim-dt"), default=None, metavar="S",
+                   help=f"integrator step [s] (default {DEFAULT_SIM_DT:g}, with --planar "
+                        f"{DEFAULT_PLANAR_SIM_DT:g})")
     p.add_argument("--duration", type=_float("--duration"), default=DEFAULT_DURATION_S,
                    metavar="S", help=f"time simulated after touchdown [s] (default {DEFAULT_DURATION_S:g})")
-    p.add_argument("--plot", metavar="FILE.png", help="write y_G and y_G'' against time")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="write y_G and y_G'' against time (with --planar: the time history and "
+                        "a strip of frames of the landing)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -113,7 +145,7 @@ class _OptionError(Exception):
 
 def _option_message(message: str) -> str:
     """Name the command-line option alongside the parameter a ValueError names."""
-    for option, name in _OPTION_FIELDS.items():
+    for option, name in {**_OPTION_FIELDS, **_PLANAR_OPTION_FIELDS}.items():
         if message.startswith(name):
             return f"--{option.replace('_', '-')}: {message}"
     return message
@@ -170,23 +202,113 @@ def _plot(result, path: str) -> None:
     plt.close(fig)
 
 
+def _planar_params_from_args(args: argparse.Namespace) -> PlanarLanderParams:
+    leg = _params_from_args(args)
+    changes = {"leg": leg}
+    if args.soil is not None:
+        changes["soil_model"] = args.soil
+    for option, name in _PLANAR_OPTION_FIELDS.items():
+        value = getattr(args, option)
+        if value is not None:
+            changes[name] = value
+    try:
+        return PlanarLanderParams(**changes)
+    except ValueError as exc:
+        raise _OptionError(_option_message(str(exc))) from None
+
+
+def _run_errors(exc: ValueError) -> _OptionError:
+    msg = str(exc)
+    if msg.startswith("sim_dt"):
+        msg = "--sim-dt: " + msg
+    elif msg.startswith("duration_s"):
+        msg = "--duration: " + msg
+    return _OptionError(_option_message(msg))
+
+
+def _planar_summary(m, params: PlanarLanderParams) -> str:
+    leg = params.leg
+    flags = [name for name, on in (("tipped over", m.tipped_over), ("crashed", m.crashed),
+                                   ("bottomed out", m.bottomed_out)) if on]
+    rows = [
+        ("spring model", f"{leg.spring_model} ({'damped' if leg.damped else 'undamped'}), "
+                         f"{params.soil_model} soil, mu = {leg.ground_friction:g}"),
+        ("slope", f"{params.slope_deg:g} deg"),
+        ("touchdown", f"t = {m.touchdown_time:.4f} s, vertical {m.touchdown_vertical_velocity:.4f}"
+                      f" m/s, horizontal {m.touchdown_horizontal_velocity:.4f} m/s, pitch "
+                      f"{math.degrees(m.touchdown_pitch):.2f} deg at "
+                      f"{math.degrees(m.touchdown_pitch_rate):.2f} deg/s"),
+        ("normal touchdown speed", f"{m.touchdown_velocity:.4f} m/s"),
+        ("inversion point", f"{m.deceleration_time * 1e3:.2f} ms after touchdown"),
+        ("deceleration space Y_d", f"{m.Y_d * 1e3:.2f} mm (available "
+                                   f"{leg.available_stroke_m * 1e3:.1f} mm)"),
+        ("deceleration energy E_d", f"{m.E_d:.4f} J (whole lander)"),
+        ("peak deceleration n.C''", f"{m.peak_deceleration:.2f} m/s^2 (stroke "
+                                    f"{m.peak_deceleration_stroke:.2f})"),
+        ("peak |C''|", f"{m.peak_acceleration_magnitude:.2f} m/s^2"),
+        ("theoretical best (Eq 30)", f"{m.theoretical_best:.2f} m/s^2"),
+        ("eta_E,eff", f"{m.eta_E_eff * 100:.2f} %"),
+        ("rebound height", f"{m.rebound_height * 1e3:.2f} mm"),
+        ("largest pitch / rate", f"{math.degrees(m.max_pitch):.2f} deg / "
+                                 f"{math.degrees(m.max_pitch_rate):.2f} deg/s"),
+        ("slide along the slope", f"{m.slide_distance * 1e3:.1f} mm"),
+        ("smallest stability margin", f"{m.min_stability_margin * 1e3:.1f} mm"),
+        ("settled", f"yes, at {m.settle_time:.3f} s" if m.settled else "no"),
+        ("outcome", ", ".join(flags) if flags else "landed"),
+        ("energy balance error", f"{m.energy_balance_error:.3e} J of {m.energy_initial:.4f} J"),
+    ]
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _simulate_planar(args: argparse.Namespace) -> int:
+    params = _planar_params_from_args(args)
+    try:
+        result = simulate_planar_landing(
+            params,
+            sim_dt=DEFAULT_PLANAR_SIM_DT if args.sim_dt is None else args.sim_dt,
+            duration_s=args.duration,
+            ratchet=args.ratchet,
+            record_every=10 if args.plot else None,
+        )
+    except ValueError as exc:
+        raise _run_errors(exc) from None
+    m = result.metrics
+    if args.plot:
+        from .plot_planar import plot_landing  # noqa: PLC0415 (matplotlib, optional)
+
+        plot_landing(result, args.plot)
+    if args.json:
+        out = m.to_dict()
+        out["first_contact"] = result.touchdown.first_contact
+        out["params"] = params.to_dict()
+        print(json.dumps(json_safe(out), allow_nan=False))
+    else:
+        print(_planar_summary(m, params))
+        if args.plot:
+            print(f"plot written to {args.plot}")
+    return 0
+
+
 def _simulate(args: argparse.Namespace) -> int:
+    if args.planar:
+        return _simulate_planar(args)
+    used = [f"--{o.replace('_', '-')}" for o in (*_PLANAR_OPTION_FIELDS, "soil")
+            if getattr(args, o) is not None]
+    if used:
+        raise _OptionError(f"{', '.join(used)} {'needs' if len(used) == 1 else 'need'} --planar "
+                           "(the one-third model lands vertically on flat ground)")
     params = _params_from_args(args)
     try:
         result = simulate_drop(
             params,
-            sim_dt=args.sim_dt,
+            sim_dt=DEFAULT_SIM_DT if args.sim_dt is None else args.sim_dt,
             duration_s=args.duration,
             ratchet=args.ratchet,
             record_every=1 if args.plot else None,
         )
     except ValueError as exc:
-        msg = str(exc)
-        if msg.startswith("sim_dt"):
-            msg = "--sim-dt: " + msg
-        elif msg.startswith("duration_s"):
-            msg = "--duration: " + msg
-        raise _OptionError(msg) from None
+        raise _run_errors(exc) from None
     m = result.metrics
     if args.plot:
         _plot(result, args.plot)

@@ -92,7 +92,7 @@ ACC = _layout("ACC", """
     PHI1_MAX PHI23_MAX BOTTOMED1 BOTTOMED23 T_BOTTOM1 T_BOTTOM23
     CRASHED T_CRASH LIFTOFF
     PITCH_MAX PITCH_RATE_MAX MARGIN_MIN MARGIN_LAST TIPPED T_TIP T_UNSETTLED
-    ACC FN FN1 FN23 NONFINITE
+    ACC FN FN1 FN23 PULLED1 PULLED23 NONFINITE
 """)
 N_ACC = len(ACC)
 
@@ -174,7 +174,7 @@ def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt
     jz2 = -_SQ * s * s2  # foot 2 out of the plane: z = sqrt(3)/2 (r_h + s cos th)
     return (mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2,
             d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2,
-            xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2)
+            xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2, fx1, fy1, fx2, fy2)
 
 
 @nb.njit(inline="always", **_jit)
@@ -226,6 +226,13 @@ def _corner(x, y, cp, sp, u, w, sa, ca, vx, vy, vpsi, kgd, cgd):
     f_free = -kgd * d
     contact = d < 0.0 and f_free - cgd * vn > 0.0
     return d, jp, f_free, (f_free if contact else 0.0), (cgd if contact else 0.0)
+
+
+@nb.njit(inline="always", **_jit)
+def _lower_corner(cp, sp, sa, ca, rc):
+    """The body abscissa (+-R_c) of the lower corner of a pair: against the ground's normal n,
+    n . e_r > 0 puts the -R_c corner lower."""
+    return -rc if sa * cp + ca * sp > 0.0 else rc
 
 
 @nb.njit(inline="always", **_jit)
@@ -291,15 +298,17 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     """Everything of one state the step needs, from scalars only (inlined in the SIMD loop).
 
     ``cst``: (m_c, m_l, a, I_Q, I_ax, I_c, h, r_h, s, m_tot, g, k_gd, c_gd, k_unload, sin a,
-    cos a, Delta beta, k_end, c_end, R_c, z_bottom, z_top). ``mk1``, ``mk2``: the spring torques of
+    cos a, Delta beta, k_end, c_end, R_c, z_bottom, z_top, 1/m_tot, tan a). ``mk1``, ``mk2``: the spring torques of
     leg 1 and of each of legs 2-3; ``ch1``, ``ch2``: their hinge damping.
     Returns the mass matrix (lower triangle), the generalised forces without damping, the
-    damping matrix (lower triangle) and the contact quantities.
+    damping matrix (lower triangle), the contact quantities, the generalised forces without the
+    contacts, and what the metrics need (the feet along the slope, the legs' CoMs).
     """
     (mc, ml, a, jq, iax, ic, h, rh, s, mt, g, kgd, cgd, kun, sa, ca, phi_end, kend, cend,
-     rc, zb, zt) = cst
+     rc, zb, zt, imt, ta) = cst
     (mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2, d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1,
-     jtp2, jtt2, jz2, xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2) = _geometry(
+     jtp2, jtt2, jz2, xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2, fx1, fy1, fx2,
+     fy2) = _geometry(
         x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt, sa, ca)
     hx, hy, hp, h1, h2 = _bias(cp, sp, c1, s1, c2, s2, vpsi, v1, v2, xi1, eta1, xi2, eta2,
                                px1, py1, px2, py2, beta2, ml, mc, a, h, rh)
@@ -310,11 +319,11 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     vn2 = vn0 + jnp2 * vpsi + jnt2 * v2
     ff1, fk1, cg1, de1 = _soil(d1, vn1, dent1, kgd, kun, cgd)
     ff2, fk2, cg2, de2 = _soil(d2, vn2, dent2, kgd, kun, cgd)
-    # chassis corners (body points in the plane of symmetry)
-    dc0, jc0, fc0, kc0, cc0 = _corner(x, y, cp, sp, rc, zb, sa, ca, vx, vy, vpsi, kgd, cgd)
-    dc1, jc1, fc1, kc1, cc1 = _corner(x, y, cp, sp, -rc, zb, sa, ca, vx, vy, vpsi, kgd, cgd)
-    dc2, jc2, fc2, kc2, cc2 = _corner(x, y, cp, sp, rc, zt, sa, ca, vx, vy, vpsi, kgd, cgd)
-    dc3, jc3, fc3, kc3, cc3 = _corner(x, y, cp, sp, -rc, zt, sa, ca, vx, vy, vpsi, kgd, cgd)
+    # chassis corners (body points in the plane of symmetry); of each pair of corners (bottom, top) only the lower can touch: the one on the side the
+    # chassis leans towards the ground
+    uc = _lower_corner(cp, sp, sa, ca, rc)
+    dc0, jc0, fc0, kc0, cc0 = _corner(x, y, cp, sp, uc, zb, sa, ca, vx, vy, vpsi, kgd, cgd)
+    dc1, jc1, fc1, kc1, cc1 = _corner(x, y, cp, sp, uc, zt, sa, ca, vx, vy, vpsi, kgd, cgd)
     # end stops
     over1, ks1, cs1 = _stop(phi1, v1, phi_end, kend, cend)
     over2, ks2, cs2 = _stop(phi2, v2, phi_end, kend, cend)
@@ -329,7 +338,7 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     cb2 = 2.0 * (ch2 + cs2)
     (fqx, fqy, fqp, fq1, fq2, cxx, cyx, cyy, cpx, cpy, cpp, c1x, c1y, c1p, c11, c2x, c2y, c2p,
      c22) = _contact_terms(fk1, cg1, jnp1, jnt1, fk2, cg2, jnp2, jnt2, kc0, cc0, jc0, kc1, cc1,
-                           jc1, kc2, cc2, jc2, kc3, cc3, jc3, sa, ca)
+                           jc1, sa, ca)
     qx = qx0 + fqx
     qy = qy0 + fqy
     qp = qp0 + fqp
@@ -343,24 +352,23 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
             d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2,
             ff1, fk1, cg1, de1, ff2, fk2, cg2, de2,
             dc0, jc0, fc0, kc0, cc0, dc1, jc1, fc1, kc1, cc1,
-            dc2, jc2, fc2, kc2, cc2, dc3, jc3, fc3, kc3, cc3,
             over1, ks1, cs1, over2, ks2, cs2,
-            qx0, qy0, qp0, q10, q20, cb1, cb2)
+            qx0, qy0, qp0, q10, q20, cb1, cb2,
+            ca * fx1 - sa * fy1, ca * fx2 - sa * fy2, xi1, eta1, xi2, eta2)
 
 
 @nb.njit(inline="always", **_jit)
 def _contact_terms(fk1, cg1, jnp1, jnt1, fk2, cg2, jnp2, jnt2, kc0, cc0, jc0, kc1, cc1, jc1,
-                   kc2, cc2, jc2, kc3, cc3, jc3, sa, ca):
+                   sa, ca):
     """The contacts' elastic generalised forces (F J_n^T summed, feet 2-3 twice) and their
     damping matrix (c J_n^T J_n summed; lower triangle, without the hinge dampers)."""
-    fn_tot = fk1 + 2.0 * fk2 + kc0 + kc1 + kc2 + kc3
-    fn_p = fk1 * jnp1 + 2.0 * fk2 * jnp2 + kc0 * jc0 + kc1 * jc1 + kc2 * jc2 + kc3 * jc3
+    fn_tot = fk1 + 2.0 * fk2 + kc0 + kc1
+    fn_p = fk1 * jnp1 + 2.0 * fk2 * jnp2 + kc0 * jc0 + kc1 * jc1
     g1 = cg1
     g2 = 2.0 * cg2
-    s0 = g1 + g2 + cc0 + cc1 + cc2 + cc3
-    sps = g1 * jnp1 + g2 * jnp2 + cc0 * jc0 + cc1 * jc1 + cc2 * jc2 + cc3 * jc3
-    spp = (g1 * jnp1 * jnp1 + g2 * jnp2 * jnp2 + cc0 * jc0 * jc0 + cc1 * jc1 * jc1
-           + cc2 * jc2 * jc2 + cc3 * jc3 * jc3)
+    s0 = g1 + g2 + cc0 + cc1
+    sps = g1 * jnp1 + g2 * jnp2 + cc0 * jc0 + cc1 * jc1
+    spp = g1 * jnp1 * jnp1 + g2 * jnp2 * jnp2 + cc0 * jc0 * jc0 + cc1 * jc1 * jc1
     return (sa * fn_tot, ca * fn_tot, fn_p, fk1 * jnt1, 2.0 * fk2 * jnt2,
             sa * sa * s0, sa * ca * s0, ca * ca * s0, sa * sps, ca * sps, spp,
             sa * g1 * jnt1, ca * g1 * jnt1, g1 * jnp1 * jnt1, g1 * jnt1 * jnt1,
@@ -376,7 +384,8 @@ def _constants(p):
             p[PAR.COM_HEIGHT], p[PAR.HINGE_RADIUS], p[K.P_S], mc + 3.0 * ml, p[K.P_G],
             p[K.P_KGD], p[K.P_CGD], p[PAR.UNLOADING_STIFFNESS], p[PAR.SLOPE_SIN],
             p[PAR.SLOPE_COS], p[K.P_PHI_END], p[K.P_KEND], p[K.P_CEND],
-            p[PAR.CORNER_RADIUS], p[PAR.CORNER_BOTTOM], p[PAR.CORNER_TOP])
+            p[PAR.CORNER_RADIUS], p[PAR.CORNER_BOTTOM], p[PAR.CORNER_TOP],
+            1.0 / (mc + 3.0 * ml), p[PAR.SLOPE_SIN] / p[PAR.SLOPE_COS])
 
 
 @nb.njit(**_jit)
@@ -417,8 +426,8 @@ def continuous_accelerations(st, p, tables, ch1, ch2, mu_scale):
      d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2,
      ff1, fk1, cg1, de1, ff2, fk2, cg2, de2,
      dc0, jc0, fc0, kc0, cc0, dc1, jc1, fc1, kc1, cc1,
-     dc2, jc2, fc2, kc2, cc2, dc3, jc3, fc3, kc3, cc3,
-     over1, ks1, cs1, over2, ks2, cs2, qx0, qy0, qp0, q10, q20, cb1, cb2) = r
+     over1, ks1, cs1, over2, ks2, cs2, qx0, qy0, qp0, q10, q20, cb1, cb2, tf1, tf2, xi1, eta1, xi2,
+     eta2) = r
     sa = p[PAR.SLOPE_SIN]
     ca = p[PAR.SLOPE_COS]
     mt = p[PAR.CHASSIS_MASS] + 3.0 * p[K.P_ML]
@@ -445,11 +454,7 @@ def continuous_accelerations(st, p, tables, ch1, ch2, mu_scale):
     r2 = q2 - (c2x * vx + c2y * vy + c2p * vp + c22 * v2) + 2.0 * (jtt2 * f2t + jz2 * f2z)
     fac = _ldl5(mt, 0.0, mt, mxp, myp, mpp, mx1, my1, mp1, jj, mx2, my2, mp2, 0.0, 2.0 * jj)
     ax, ay, ap, a1, a2 = _solve5(fac, rx, ry, rp, r1, r2)
-    vnc0 = vn0 + jc0 * vp
-    vnc1 = vn0 + jc1 * vp
-    vnc2 = vn0 + jc2 * vp
-    vnc3 = vn0 + jc3 * vp
-    fc = (kc0 - cc0 * vnc0) + (kc1 - cc1 * vnc1) + (kc2 - cc2 * vnc2) + (kc3 - cc3 * vnc3)
+    fc = (kc0 - cc0 * (vn0 + jc0 * vp)) + (kc1 - cc1 * (vn0 + jc1 * vp))
     return ax, ay, ap, a1, a2, n1, n2, f1, f2t, f2z, fc
 
 
@@ -464,7 +469,7 @@ def _energy_one(st, p, tables, ch1, ch2, dt):
             sync[V0 + k] += 0.5 * dt * r[k]
     cp, sp, c1, s1, c2, s2 = _trig(sync, p)
     (mc, ml, a, jq, iax, ic, h, rh, s, mt, g, kgd, cgd, kun, sa, ca, phi_end, kend, cend,
-     rc, zb, zt) = _constants(p)
+     rc, zb, zt, imt, ta) = _constants(p)
     geo = _geometry(sync[STATE.X], sync[STATE.Y], cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic,
                     h, rh, s, mt, sa, ca)
     mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2 = geo[:9]
@@ -490,8 +495,9 @@ def _energy_one(st, p, tables, ch1, ch2, dt):
         elastic += w * f_free * f_free / (2.0 * kun) if f_free > 0.0 else 0.0
         plastic += w * 0.5 * (kgd - kgd * kgd / kun) * dent_e * dent_e
     x = sync[STATE.X]
-    for u, zc in ((rc, zb), (-rc, zb), (rc, zt), (-rc, zt)):
-        dc = _corner(x, y, cp, sp, u, zc, sa, ca, 0.0, 0.0, 0.0, kgd, cgd)[0]
+    uc = _lower_corner(cp, sp, sa, ca, rc)
+    for zc in (zb, zt):
+        dc = _corner(x, y, cp, sp, uc, zc, sa, ca, 0.0, 0.0, 0.0, kgd, cgd)[0]
         elastic += 0.5 * kgd * dc * dc if dc < 0.0 else 0.0
     return kinetic, gravity, elastic, plastic
 
@@ -532,16 +538,17 @@ def accelerations_batch(state, params, tables, controls, mu_scale, out):
 def _observe(x, y, cp, sp, c1, s1, c2, s2, vx, vy, vp, cst):
     """The landing's observables of one configuration (docs §7): the chassis CoM's height above
     the ground plane and its normal velocity, the feet's distances, the stability margin along the
-    slope and the chassis corners' lowest distance. Velocities: the chassis CoM's."""
+    slope and the chassis corners' lowest distance. Velocities: the chassis CoM's (its squared
+    speed, so that the substep needs no square root)."""
     (mc, ml, a, jq, iax, ic, h, rh, s, mt, g, kgd, cgd, kun, sa, ca, phi_end, kend, cend,
-     rc, zb, zt) = cst
+     rc, zb, zt, imt, ta) = cst
     cx = x - h * sp
     cy = y + h * cp
     n_c = sa * cx + ca * cy
     vcx = vx - h * vp * cp
     vcy = vy - h * vp * sp
     vn_c = sa * vcx + ca * vcy
-    speed = math.sqrt(vcx * vcx + vcy * vcy)
+    speed2 = vcx * vcx + vcy * vcy
     # total centre of mass (in-plane; legs 2-3 counted twice)
     xi1 = rh + a * c1
     eta1 = a * s1
@@ -571,13 +578,13 @@ def _observe(x, y, cp, sp, c1, s1, c2, s2, vx, vy, vp, cst):
     m_lo = s_g - lo
     m_hi = hi - s_g
     margin = m_lo if m_lo < m_hi else m_hi
-    # chassis corners
-    dmin = math.inf
-    for u, w in ((rc, zb), (-rc, zb), (rc, zt), (-rc, zt)):
-        dc = sa * (x + u * cp - w * sp) + ca * (y + u * sp + w * cp)
-        dmin = dc if dc < dmin else dmin
+    # chassis corners: the lowest
+    uc = _lower_corner(cp, sp, sa, ca, rc)
+    db = sa * (x + uc * cp - zb * sp) + ca * (y + uc * sp + zb * cp)
+    dt_ = sa * (x + uc * cp - zt * sp) + ca * (y + uc * sp + zt * cp)
+    dmin = db if db < dt_ else dt_
     t_g = ca * gx - sa * gy  # the total CoM along the slope (downhill positive)
-    return n_c, vn_c, speed, d1, d2, margin, dmin, t_g
+    return n_c, vn_c, speed2, d1, d2, margin, dmin, t_g
 
 
 @nb.njit(**_jit)
@@ -591,6 +598,7 @@ def geometry_batch(state, params, out):
                      st[STATE.VY], st[STATE.VPITCH], _constants(p))
         for k in range(8):
             out[i, k] = r[k]
+        out[i, 2] = math.sqrt(r[2])  # the speed
 
 
 # ------------------------------------------------------------------ the SIMD block loop --
@@ -598,14 +606,15 @@ def geometry_batch(state, params, out):
 #: §6: structure-of-arrays scratch, every loop over the landers branch-free so that it vectorises).
 BLOCK = 32
 
-_CONST_NAMES = """MC ML A JQ IAX IC H RH S MT G KGD CGD KUN SA CA PHI_END KEND CEND RC ZB ZT"""
+_CONST_NAMES = "MC ML A JQ IAX IC H RH S MT G KGD CGD KUN SA CA PHI_END KEND CEND RC ZB ZT IMT TA"
+_N_CONST = len(_CONST_NAMES.split())
 #: Scratch rows of one block: the state and accumulator rows in their own order, the trig of the
 #: three angles, the per-lander constants and what one loop of a substep hands to the next.
 R = _layout("R", " ".join(
     [f"S_{n}" for n in STATE.__members__] + [f"A_{n}" for n in ACC.__members__]
     + "CP SP C1 S1 C2 S2 BIG".split() + _CONST_NAMES.split()
-    + "MU VTOL TH0 CODE PRE KLIN F ROW0 INV_H END_EXCESS M0 CH1 CH2 R1 R2 VSET WSET".split()
-    + "DRUM1 DRUM2 MK1 MK2 NC VFX VFY VFP VF1 VF2".split()))
+    + "MU VTOL TH0 CODE PRE KLIN F ROW0 INV_H END_EXCESS M0 CH1 CH2 R1 R2 VSET2 WSET".split()
+    + "DRUM1 DRUM2 MK1 MK2 NC VFX VFY VFP VF1 VF2 PEAK_MAG2".split()))
 _N_ROWS = len(R)
 _S0 = int(R.S_X)  # the state rows start here, in STATE's order
 _A0 = int(R.A_T)  # the accumulator rows, in ACC's order
@@ -617,24 +626,21 @@ def _consts_sc(sc, j):
     return (sc[R.MC, j], sc[R.ML, j], sc[R.A, j], sc[R.JQ, j], sc[R.IAX, j], sc[R.IC, j],
             sc[R.H, j], sc[R.RH, j], sc[R.S, j], sc[R.MT, j], sc[R.G, j], sc[R.KGD, j],
             sc[R.CGD, j], sc[R.KUN, j], sc[R.SA, j], sc[R.CA, j], sc[R.PHI_END, j],
-            sc[R.KEND, j], sc[R.CEND, j], sc[R.RC, j], sc[R.ZB, j], sc[R.ZT, j])
+            sc[R.KEND, j], sc[R.CEND, j], sc[R.RC, j], sc[R.ZB, j], sc[R.ZT, j], sc[R.IMT, j],
+            sc[R.TA, j])
 
 
 @nb.njit(inline="always", **_jit)
-def _position_metrics(sc, j):
-    """Metrics of the state lander ``j`` has reached (start of a substep, or the end of a call).
-    Every update is idempotent, so the state a substep reaches and the next one starts from is
-    counted once. Stores the chassis CoM's height above the ground for the substep."""
-    x = sc[R.S_X, j]
-    y = sc[R.S_Y, j]
-    psi = sc[R.S_PITCH, j]
+def _position_metrics(sc, j, n_c, d1, d2, margin, dmin, speed2):
+    """Metrics of the state lander ``j`` has reached (at the start of a substep, or at the end
+    of a call), from its observables: the chassis CoM's height above the ground ``n_c``, the
+    feet's distances, the stability margin, the corners' lowest distance and the payload's
+    squared speed. Every update is idempotent, so the state a substep reaches and the next one
+    starts from is counted once. Stores ``n_c`` for the substep."""
     phi1 = sc[R.S_PHI1, j]
     phi2 = sc[R.S_PHI23, j]
     vp = sc[R.S_VPITCH, j]
     t = sc[R.A_T, j]
-    n_c, vn_c, speed, d1, d2, margin, dmin, t_g = _observe(
-        x, y, sc[R.CP, j], sc[R.SP, j], sc[R.C1, j], sc[R.S1, j], sc[R.C2, j], sc[R.S2, j],
-        sc[R.S_VX, j], sc[R.S_VY, j], vp, _consts_sc(sc, j))
     sc[R.NC, j] = n_c
     inverted = sc[R.A_INVERTED, j] != 0.0
     phi_end = sc[R.PHI_END, j]
@@ -653,19 +659,32 @@ def _position_metrics(sc, j):
     crash = dmin <= 0.0 and sc[R.A_CRASHED, j] == 0.0
     sc[R.A_T_CRASH, j] = t if crash else sc[R.A_T_CRASH, j]
     sc[R.A_CRASHED, j] = 1.0 if crash else sc[R.A_CRASHED, j]
-    apsi = abs(psi)
+    apsi = abs(sc[R.S_PITCH, j])
     avp = abs(vp)
     sc[R.A_PITCH_MAX, j] = apsi if apsi > sc[R.A_PITCH_MAX, j] else sc[R.A_PITCH_MAX, j]
     sc[R.A_PITCH_RATE_MAX, j] = (avp if avp > sc[R.A_PITCH_RATE_MAX, j]
                                  else sc[R.A_PITCH_RATE_MAX, j])
     sc[R.A_MARGIN_MIN, j] = margin if margin < sc[R.A_MARGIN_MIN, j] else sc[R.A_MARGIN_MIN, j]
-    # tip-over: the CoM's vertical beyond the support and moving further out (docs §7)
-    tips = margin < 0.0 and margin < sc[R.A_MARGIN_LAST, j] and sc[R.A_TIPPED, j] == 0.0
+    # tip-over: standing on a foot, the CoM's vertical beyond the support and moving further out
+    # (docs §7); in the air the margin says nothing about tipping
+    on_ground = d1 < 0.0 or d2 < 0.0
+    tips = (on_ground and margin < 0.0 and margin < sc[R.A_MARGIN_LAST, j]
+            and sc[R.A_TIPPED, j] == 0.0)
     sc[R.A_T_TIP, j] = t if tips else sc[R.A_T_TIP, j]
     sc[R.A_TIPPED, j] = 1.0 if tips else sc[R.A_TIPPED, j]
     sc[R.A_MARGIN_LAST, j] = margin
-    unsettled = speed >= sc[R.VSET, j] or avp >= sc[R.WSET, j]
+    unsettled = speed2 >= sc[R.VSET2, j] or avp >= sc[R.WSET, j]
     sc[R.A_T_UNSETTLED, j] = t if unsettled else sc[R.A_T_UNSETTLED, j]
+
+
+@nb.njit(inline="always", **_jit)
+def _observed_metrics(sc, j):
+    """:func:`_position_metrics` of lander ``j``'s state, its observables computed afresh."""
+    n_c, vn_c, speed2, d1, d2, margin, dmin, t_g = _observe(
+        sc[R.S_X, j], sc[R.S_Y, j], sc[R.CP, j], sc[R.SP, j], sc[R.C1, j], sc[R.S1, j],
+        sc[R.C2, j], sc[R.S2, j], sc[R.S_VX, j], sc[R.S_VY, j], sc[R.S_VPITCH, j],
+        _consts_sc(sc, j))
+    _position_metrics(sc, j, n_c, d1, d2, margin, dmin, speed2)
 
 
 @nb.njit(inline="always", **_jit)
@@ -695,6 +714,18 @@ def _solve3(b00, b01, b02, b10, b11, b12, b20, b21, b22, r0, r1, r2):
             (m20 * r0 + m21 * r1 + m22 * r2) * inv)
 
 
+@nb.njit(inline="always", **_jit)
+def _solve5_last(f, b4):
+    """Solve L D L^T x = b4 e_4 (the unit vector of the last coordinate, varphi_23)."""
+    l10, l20, l21, l30, l31, l32, l40, l41, l42, l43, i0, i1, i2, i3, i4 = f
+    x4 = b4 * i4
+    x3 = -l43 * x4
+    x2 = -l32 * x3 - l42 * x4
+    x1 = -l21 * x2 - l31 * x3 - l41 * x4
+    x0 = -l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4
+    return x0, x1, x2, x3, x4
+
+
 @nb.njit(**_jit)
 def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
@@ -716,9 +747,11 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             sc[_S0 + k, j] = state[i, k]
         for k in range(N_ACC):
             sc[_A0 + k, j] = acc[i, k]
+        mag = acc[i, ACC.PEAK_ACC_MAG]
+        sc[R.PEAK_MAG2, j] = mag * mag if mag > 0.0 else mag  # tracked squared (no sqrt per step)
         p = params[i]
         cst = _constants(p)
-        for k in range(22):
+        for k in range(_N_CONST):
             sc[R.MC + k, j] = cst[k]
         row = int(p[K.P_TABLE])
         sc[R.MU, j] = p[K.P_MU]
@@ -736,7 +769,7 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         sc[R.CH2, j] = controls[i, CONTROL.DAMPING23]
         sc[R.R1, j] = 1.0 if controls[i, CONTROL.RATCHET1] != 0.0 else 0.0
         sc[R.R2, j] = 1.0 if controls[i, CONTROL.RATCHET23] != 0.0 else 0.0
-        sc[R.VSET, j] = p[PAR.SETTLE_SPEED]
+        sc[R.VSET2, j] = p[PAR.SETTLE_SPEED] * p[PAR.SETTLE_SPEED]
         sc[R.WSET, j] = p[PAR.SETTLE_RATE]
     # (cos, sin) of the pitch and both leg angles, in SIMD; libm's where an angle is huge
     for j in range(m):
@@ -761,15 +794,7 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         # lookups of both legs (gathers, kept out of the SIMD loops), as the first core
         for j in range(m):
             if sc[R.BIG, j] != 0.0:
-                cp, sp = _cos_sin_scalar(sc[R.S_PITCH, j])
-                c1, s1 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI1, j])
-                c2, s2 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI23, j])
-                sc[R.CP, j] = cp
-                sc[R.SP, j] = sp
-                sc[R.C1, j] = c1
-                sc[R.S1, j] = s1
-                sc[R.C2, j] = c2
-                sc[R.S2, j] = s2
+                _libm_trig(sc, j)
             for leg in range(2):
                 x = sc[R.S_PHI1 + leg, j] * sc[R.INV_H, j]
                 xc = x if x < x_last else x_last
@@ -792,27 +817,21 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             sc[R.MK2, j] = _spring_law(code, phi2, klin * phi2, pre * _atan(f * phi2),
                                        sc[R.DRUM2, j])
         for j in range(m):
-            _position_metrics(sc, j)
+            _observed_metrics(sc, j)  # the metrics of the state reached
         for j in range(m):
-            _substep_velocities(sc, j, dt)
+            _kick(sc, j, dt)
         for j in range(m):
             _substep_drift(sc, j, dt, inv_dt)
     for j in range(m):
         if sc[R.BIG, j] != 0.0:
-            cp, sp = _cos_sin_scalar(sc[R.S_PITCH, j])
-            c1, s1 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI1, j])
-            c2, s2 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI23, j])
-            sc[R.CP, j] = cp
-            sc[R.SP, j] = sp
-            sc[R.C1, j] = c1
-            sc[R.S1, j] = s1
-            sc[R.C2, j] = c2
-            sc[R.S2, j] = s2
+            _libm_trig(sc, j)
     for j in range(m):
         i = lo + j
         if (active.size and active[i] == 0) or acc[i, ACC.NONFINITE] != 0.0:
             continue
-        _position_metrics(sc, j)  # the state the last substep reached
+        _observed_metrics(sc, j)  # the state the last substep reached
+        mag2 = sc[R.PEAK_MAG2, j]
+        sc[R.A_PEAK_ACC_MAG, j] = math.sqrt(mag2) if mag2 > 0.0 else mag2
         finite = True
         for k in range(N_STATE):
             state[i, k] = sc[_S0 + k, j]
@@ -824,69 +843,68 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
 
 
 @nb.njit(inline="always", **_jit)
-def _substep_velocities(sc, j, dt):
+def _libm_trig(sc, j):
+    cp, sp = _cos_sin_scalar(sc[R.S_PITCH, j])
+    c1, s1 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI1, j])
+    c2, s2 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI23, j])
+    sc[R.CP, j] = cp
+    sc[R.SP, j] = sp
+    sc[R.C1, j] = c1
+    sc[R.S1, j] = s1
+    sc[R.C2, j] = c2
+    sc[R.S2, j] = s2
+
+
+@nb.njit(inline="always", **_jit)
+def _kick(sc, j, dt):
     """The kick of one substep: implicit damping, implicit friction, the ratchets, the ledger."""
+    x = sc[R.S_X, j]
+    y = sc[R.S_Y, j]
     vx = sc[R.S_VX, j]
     vy = sc[R.S_VY, j]
     vp = sc[R.S_VPITCH, j]
     v1 = sc[R.S_VPHI1, j]
     v2 = sc[R.S_VPHI23, j]
+    cp = sc[R.CP, j]
+    sp = sc[R.SP, j]
     sa = sc[R.SA, j]
     ca = sc[R.CA, j]
     mt = sc[R.MT, j]
+    imt = sc[R.IMT, j]
     ch1 = sc[R.CH1, j]
     ch2 = sc[R.CH2, j]
     kend = sc[R.KEND, j]
+    cst = _consts_sc(sc, j)
     (mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2, jj, qx, qy, qp, q1, q2,
      cxx, cyx, cyy, cpx, cpy, cpp, c1x, c1y, c1p, c11, c2x, c2y, c2p, c22,
      d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2,
      ff1, fk1, cg1, de1, ff2, fk2, cg2, de2,
      dc0, jc0, fc0, kc0, cc0, dc1, jc1, fc1, kc1, cc1,
-     dc2, jc2, fc2, kc2, cc2, dc3, jc3, fc3, kc3, cc3,
-     over1, ks1, cs1, over2, ks2, cs2, qx0, qy0, qp0, q10, q20, cb1, cb2) = _dynamics(
-        sc[R.S_X, j], sc[R.S_Y, j], vx, vy, vp, v1, v2, sc[R.CP, j], sc[R.SP, j],
-        sc[R.C1, j], sc[R.S1, j], sc[R.C2, j], sc[R.S2, j], sc[R.S_PHI1, j], sc[R.S_PHI23, j],
-        sc[R.S_DENT1, j], sc[R.S_DENT23, j], sc[R.MK1, j], sc[R.MK2, j], ch1, ch2,
-        _consts_sc(sc, j))
+     over1, ks1, cs1, over2, ks2, cs2, qx0, qy0, qp0, q10, q20, cb1, cb2, tf1, tf2, xi1, eta1,
+     xi2, eta2) = _dynamics(
+        x, y, vx, vy, vp, v1, v2, cp, sp, sc[R.C1, j], sc[R.S1, j], sc[R.C2, j], sc[R.S2, j],
+        sc[R.S_PHI1, j], sc[R.S_PHI23, j], sc[R.S_DENT1, j], sc[R.S_DENT23, j], sc[R.MK1, j],
+        sc[R.MK2, j], ch1, ch2, cst)
     sc[R.S_DENT1, j] = de1
     sc[R.S_DENT23, j] = de2
+    # No adhesion (docs §6 step 2): a contact that pulled at the end of the last step (its damper
+    # outpulling its spring) is off in this one, so that no foot stays held to the ground
+    pulled1 = sc[R.A_PULLED1, j] != 0.0
+    pulled2 = sc[R.A_PULLED23, j] != 0.0
+    fk1 = 0.0 if pulled1 else fk1
+    cg1 = 0.0 if pulled1 else cg1
+    fk2 = 0.0 if pulled2 else fk2
+    cg2 = 0.0 if pulled2 else cg2
     jj2 = 2.0 * jj
-    # (M + dt C) v* = M v + dt Q: damping implicit, everything else explicit
-    fac = _ldl5(mt + dt * cxx, dt * cyx, mt + dt * cyy, mxp + dt * cpx, myp + dt * cpy,
-                mpp + dt * cpp, mx1 + dt * c1x, my1 + dt * c1y, mp1 + dt * c1p, jj + dt * c11,
-                mx2 + dt * c2x, my2 + dt * c2y, mp2 + dt * c2p, 0.0, jj2 + dt * c22)
     mv0 = mt * vx + mxp * vp + mx1 * v1 + mx2 * v2
     mv1 = mt * vy + myp * vp + my1 * v1 + my2 * v2
     mv2 = mxp * vx + myp * vy + mpp * vp + mp1 * v1 + mp2 * v2
     mv3 = mx1 * vx + my1 * vy + mp1 * vp + jj * v1
     mv4 = mx2 * vx + my2 * vy + mp2 * vp + jj2 * v2
-    wx, wy, wp, w1, w2 = _solve5(fac, mv0 + dt * qx, mv1 + dt * qy, mv2 + dt * qp,
-                                 mv3 + dt * q1, mv4 + dt * q2)
-    # No adhesion: a contact whose normal force at the end of the step would pull (its damper
-    # outpulling its spring, which a stiff damper on a light foot can do within one step) is
-    # dropped from the step, and the step solved again without it (docs §6).
-    vn0 = sa * wx + ca * wy
-    keep1 = fk1 - cg1 * (vn0 + jnp1 * wp + jnt1 * w1) >= 0.0
-    keep2 = fk2 - cg2 * (vn0 + jnp2 * wp + jnt2 * w2) >= 0.0
-    keepc0 = kc0 - cc0 * (vn0 + jc0 * wp) >= 0.0
-    keepc1 = kc1 - cc1 * (vn0 + jc1 * wp) >= 0.0
-    keepc2 = kc2 - cc2 * (vn0 + jc2 * wp) >= 0.0
-    keepc3 = kc3 - cc3 * (vn0 + jc3 * wp) >= 0.0
-    fk1 = fk1 if keep1 else 0.0
-    cg1 = cg1 if keep1 else 0.0
-    fk2 = fk2 if keep2 else 0.0
-    cg2 = cg2 if keep2 else 0.0
-    kc0 = kc0 if keepc0 else 0.0
-    cc0 = cc0 if keepc0 else 0.0
-    kc1 = kc1 if keepc1 else 0.0
-    cc1 = cc1 if keepc1 else 0.0
-    kc2 = kc2 if keepc2 else 0.0
-    cc2 = cc2 if keepc2 else 0.0
-    kc3 = kc3 if keepc3 else 0.0
-    cc3 = cc3 if keepc3 else 0.0
+    # (M + dt C) v* = M v + dt Q: damping implicit, everything else explicit
     (fqx, fqy, fqp, fq1, fq2, cxx, cyx, cyy, cpx, cpy, cpp, c1x, c1y, c1p, c11, c2x, c2y, c2p,
      c22) = _contact_terms(fk1, cg1, jnp1, jnt1, fk2, cg2, jnp2, jnt2, kc0, cc0, jc0, kc1, cc1,
-                           jc1, kc2, cc2, jc2, kc3, cc3, jc3, sa, ca)
+                           jc1, sa, ca)
     fac = _ldl5(mt + dt * cxx, dt * cyx, mt + dt * cyy, mxp + dt * cpx, myp + dt * cpy,
                 mpp + dt * cpp, mx1 + dt * c1x, my1 + dt * c1y, mp1 + dt * c1p,
                 jj + dt * (c11 + cb1), mx2 + dt * c2x, my2 + dt * c2y, mp2 + dt * c2p, 0.0,
@@ -903,7 +921,7 @@ def _substep_velocities(sc, j, dt):
     mun2 = mu * (fk2 - cg2 * (vn0 + jnp2 * wp + jnt2 * w2))
     za0, za1, za2, za3, za4 = _solve5(fac, ca, -sa, jtp1, jtt1, 0.0)  # (M + dt C)^-1 J_t^T
     zb0, zb1, zb2, zb3, zb4 = _solve5(fac, ca, -sa, jtp2, 0.0, jtt2)
-    zc0, zc1, zc2, zc3, zc4 = _solve5(fac, 0.0, 0.0, 0.0, 0.0, jz2)
+    zc0, zc1, zc2, zc3, zc4 = _solve5_last(fac, jz2)
     w11 = ca * za0 - sa * za1 + jtp1 * za2 + jtt1 * za3
     w12 = ca * zb0 - sa * zb1 + jtp1 * zb2 + jtt1 * zb3
     w13 = ca * zc0 - sa * zc1 + jtp1 * zc2 + jtt1 * zc3
@@ -927,8 +945,11 @@ def _substep_velocities(sc, j, dt):
     pr3 = u3s + dt * (w13 * g1 + 2.0 * (w23 * g2t + w33 * g2z))
     sp1 = sg1 * pr1
     sp2 = e2t * pr2 + e2z * pr3
-    k1 = mun1 / (sp1 if sp1 > vtol else vtol) if mun1 > 0.0 else 0.0
-    k2 = mun2 / (sp2 if sp2 > vtol else vtol) if mun2 > 0.0 else 0.0
+    q1s = sp1 if sp1 > vtol else vtol
+    q2s = sp2 if sp2 > vtol else vtol
+    inv12 = 1.0 / (q1s * q2s)  # one division for both coefficients
+    k1 = mun1 * q2s * inv12 if mun1 > 0.0 else 0.0
+    k2 = mun2 * q1s * inv12 if mun2 > 0.0 else 0.0
     dk1 = dt * k1
     dk2 = 2.0 * dt * k2
     u1, u2, u3 = _solve3(1.0 + w11 * dk1, w12 * dk2, w13 * dk2,
@@ -953,33 +974,32 @@ def _substep_velocities(sc, j, dt):
     n2 = fk2 - cg2 * vnd2
     vndc0 = vn0 + jc0 * wp
     vndc1 = vn0 + jc1 * wp
-    vndc2 = vn0 + jc2 * wp
-    vndc3 = vn0 + jc3 * wp
-    fn_all = (n1 + 2.0 * n2 + (kc0 - cc0 * vndc0) + (kc1 - cc1 * vndc1) + (kc2 - cc2 * vndc2)
-              + (kc3 - cc3 * vndc3))
+    fn_all = n1 + 2.0 * n2 + (kc0 - cc0 * vndc0) + (kc1 - cc1 * vndc1)
     wd1 = w1
     wd2 = w2
     # The ratchets: a leg may compress but never turn back while its ratchet is engaged
     # (varphi' >= 0). Constraint impulses on the two deflections alone, M dv = E lam, with
     # M^-1 E from the Schur complement of the chassis block; the 2x2 LCP by enumeration.
-    sch = mpp - (mxp * mxp + myp * myp) / mt
-    z1p = (mp1 - (mxp * mx1 + myp * my1) / mt) / sch  # M_oo^-1 M_o,phi1
-    z1x = (mx1 - mxp * z1p) / mt
-    z1y = (my1 - myp * z1p) / mt
-    z2p = (mp2 - (mxp * mx2 + myp * my2) / mt) / sch
-    z2x = (mx2 - mxp * z2p) / mt
-    z2y = (my2 - myp * z2p) / mt
+    inv_sch = 1.0 / (mpp - (mxp * mxp + myp * myp) * imt)
+    z1p = (mp1 - (mxp * mx1 + myp * my1) * imt) * inv_sch  # M_oo^-1 M_o,phi1
+    z1x = (mx1 - mxp * z1p) * imt
+    z1y = (my1 - myp * z1p) * imt
+    z2p = (mp2 - (mxp * mx2 + myp * my2) * imt) * inv_sch
+    z2x = (mx2 - mxp * z2p) * imt
+    z2y = (my2 - myp * z2p) * imt
     s11 = jj - (mx1 * z1x + my1 * z1y + mp1 * z1p)
     s12 = -(mx1 * z2x + my1 * z2y + mp1 * z2p)
     s22 = jj2 - (mx2 * z2x + my2 * z2y + mp2 * z2p)
-    inv_s = 1.0 / (s11 * s22 - s12 * s12)
+    det_s = s11 * s22 - s12 * s12
+    inv3 = 1.0 / (det_s * s11 * s22)  # one division for the three reciprocals below
+    inv_s = inv3 * s11 * s22
     k11 = s22 * inv_s  # (M^-1)_phi,phi = S^-1
     k12 = -s12 * inv_s
     k22 = s11 * inv_s
     r1 = sc[R.R1, j] != 0.0
     r2 = sc[R.R2, j] != 0.0
-    la1 = -w1 / k11
-    la2 = -w2 / k22
+    la1 = -w1 * det_s * (inv3 * det_s * s11)  # -w1 / k11 = -w1 det / s22
+    la2 = -w2 * det_s * (inv3 * det_s * s22)  # -w2 / k22 = -w2 det / s11
     lb1 = -(s11 * w1 + s12 * w2)
     lb2 = -(s12 * w1 + s22 * w2)
     free = (not r1 or w1 >= 0.0) and (not r2 or w2 >= 0.0)
@@ -1016,11 +1036,11 @@ def _substep_velocities(sc, j, dt):
     sc[R.A_W_GROUND, j] += (wg1 if ff1 > 0.0 else 0.0) + 2.0 * (wg2 if ff2 > 0.0 else 0.0)
     mt0 = ca * mx - sa * my
     sc[R.A_W_FRICTION, j] += -(f1 * (mt0 + jtp1 * mp + jtt1 * m1)
-                               + 2.0 * (f2t * (mt0 + jtp2 * mp + jtt2 * m2) + f2z * jz2 * m2)) * dt
+                             + 2.0 * (f2t * (mt0 + jtp2 * mp + jtt2 * m2) + f2z * jz2 * m2)) * dt
     sc[R.A_W_RATCHET, j] += -(lam1 * m1 + lam2 * m2)
     wb = 0.0
-    for dc, jc, fc, kc, cc, vndc in ((dc0, jc0, fc0, kc0, cc0, vndc0), (dc1, jc1, fc1, kc1, cc1, vndc1),
-                                     (dc2, jc2, fc2, kc2, cc2, vndc2), (dc3, jc3, fc3, kc3, cc3, vndc3)):
+    for dc, jc, fc, kc, cc, vndc in ((dc0, jc0, fc0, kc0, cc0, vndc0),
+                                     (dc1, jc1, fc1, kc1, cc1, vndc1)):
         mnc = mn0 + jc * mp
         wc = cc * vndc * mnc * dt if kc > 0.0 else fc * mnc * dt
         wb += wc if dc < 0.0 else 0.0
@@ -1035,6 +1055,8 @@ def _substep_velocities(sc, j, dt):
     sc[R.A_FN23, j] = n2
     nmax = n1 if n1 > n2 else n2
     sc[R.A_PEAK_FN, j] = nmax if nmax > sc[R.A_PEAK_FN, j] else sc[R.A_PEAK_FN, j]
+    sc[R.A_PULLED1, j] = 1.0 if n1 < 0.0 else 0.0
+    sc[R.A_PULLED23, j] = 1.0 if n2 < 0.0 else 0.0
 
 
 @nb.njit(inline="always", **_jit)
@@ -1064,10 +1086,10 @@ def _substep_drift(sc, j, dt, inv_dt):
     acx = ax - al * h * cp + om2 * h * sp
     acy = ay - al * h * sp - om2 * h * cp
     a_n = sa * acx + ca * acy
-    a_mag = math.sqrt(acx * acx + acy * acy)
+    a_mag2 = acx * acx + acy * acy
     sc[R.A_ACC, j] = a_n
     sc[R.A_PEAK_DEC, j] = a_n if a_n > sc[R.A_PEAK_DEC, j] else sc[R.A_PEAK_DEC, j]
-    sc[R.A_PEAK_ACC_MAG, j] = a_mag if a_mag > sc[R.A_PEAK_ACC_MAG, j] else sc[R.A_PEAK_ACC_MAG, j]
+    sc[R.PEAK_MAG2, j] = a_mag2 if a_mag2 > sc[R.PEAK_MAG2, j] else sc[R.PEAK_MAG2, j]
     sc[R.A_PEAK_DEC_STROKE, j] = (a_n if not inverted and a_n > sc[R.A_PEAK_DEC_STROKE, j]
                                   else sc[R.A_PEAK_DEC_STROKE, j])
     # E_d of Eq 28: the ground's normal force times the payload's normal displacement while it
@@ -1165,8 +1187,8 @@ def reference_rhs(x, p, tables, ch1, ch2, dxdt, extra):
      d1, d2, jnp1, jnt1, jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2,
      ff1, fk1, cg1, de1, ff2, fk2, cg2, de2,
      dc0, jc0, fc0, kc0, cc0, dc1, jc1, fc1, kc1, cc1,
-     dc2, jc2, fc2, kc2, cc2, dc3, jc3, fc3, kc3, cc3,
-     over1, ks1, cs1, over2, ks2, cs2, qx0, qy0, qp0, q10, q20, cb1, cb2) = r
+     over1, ks1, cs1, over2, ks2, cs2, qx0, qy0, qp0, q10, q20, cb1, cb2, tf1, tf2, xi1, eta1, xi2,
+     eta2) = r
     sa = p[PAR.SLOPE_SIN]
     ca = p[PAR.SLOPE_COS]
     h = p[PAR.COM_HEIGHT]
@@ -1216,8 +1238,7 @@ def reference_rhs(x, p, tables, ch1, ch2, dxdt, extra):
     dxdt[REF.W_FRICTION] = -(f1 * u1 + 2.0 * (f2t * u2 + f2z * u3))
     wb = 0.0
     fn_c = 0.0
-    for dc, jc, fc, kc, cc in ((dc0, jc0, fc0, kc0, cc0), (dc1, jc1, fc1, kc1, cc1),
-                               (dc2, jc2, fc2, kc2, cc2), (dc3, jc3, fc3, kc3, cc3)):
+    for dc, jc, fc, kc, cc in ((dc0, jc0, fc0, kc0, cc0), (dc1, jc1, fc1, kc1, cc1)):
         vnc = vn0 + jc * vp
         nc = kc - cc * vnc
         fn_c += nc

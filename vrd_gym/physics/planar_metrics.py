@@ -87,7 +87,7 @@ class PlanarMetrics:
     max_pitch_rate: float  # max |pitch rate| [rad/s]
     final_pitch: float  # [rad]
     slide_distance: float  # the lander's CoM along the slope, touchdown to end, downhill > 0 [m]
-    tipped_over: bool  # the CoM's vertical passed the downhill support, moving on (docs §7)
+    tipped_over: bool  # on a foot, the CoM's vertical passed the downhill support, moving on (§7)
     tip_over_time: float  # since touchdown, nan if never [s]
     min_stability_margin: float  # smallest distance of the CoM's vertical inside the support [m]
     settled: bool  # at rest (below the settle speed and rate) for SETTLE_HOLD_S at the end

@@ -121,7 +121,8 @@ def reference_landing(
     a[A.PITCH_RATE_MAX] = np.abs(states[:, PK.STATE.VPITCH]).max()
     margin = obs[:, 5]
     a[A.MARGIN_MIN] = margin.min()
-    tips = np.flatnonzero((margin[1:] < 0.0) & (margin[1:] < margin[:-1]))
+    on_ground = (obs[1:, 3] < 0.0) | (obs[1:, 4] < 0.0)
+    tips = np.flatnonzero(on_ground & (margin[1:] < 0.0) & (margin[1:] < margin[:-1]))
     a[A.TIPPED] = float(tips.size > 0)
     a[A.T_TIP] = t[1 + tips[0]] if tips.size else -1.0
     unsettled = np.flatnonzero((obs[:, 2] >= params.settle_speed_m_s)
