@@ -8,6 +8,12 @@ full drop over the scipy reference of the same model (``vrd_gym.physics.referenc
 figure is the best of ``--repeats`` timings, so background load shows up as little as possible.
 Targets: a full drop at least 1000x faster than the scipy reference; N = 1024 at or below
 10 ns per lander-substep.
+
+The planar (3 d.o.f.) kernel is timed the same way, each of its figures interleaved with the
+one-third kernel's in the same run so that their ratio is measured under the same load: ns per
+lander-substep at N = 1 and N = 1024 (target: at most 4 times the one-third kernel's, with and
+without friction), and one planar landing (1 s at the planar default step) against its scipy
+reference (``vrd_gym.physics.planar_reference``; target: at least 500 times faster).
 """
 
 from __future__ import annotations
@@ -21,8 +27,15 @@ import numba
 import numpy as np
 
 from vrd_gym.params import LanderParams
+from vrd_gym.params_planar import PlanarLanderParams
+from vrd_gym.physics.planar_reference import reference_landing
 from vrd_gym.physics.reference import reference_drop
 from vrd_gym.simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, LanderBatch, simulate_drop
+from vrd_gym.simulation_planar import (
+    DEFAULT_PLANAR_SIM_DT,
+    PlanarLanderBatch,
+    simulate_planar_landing,
+)
 
 
 def best_time(fn, repeats: int) -> float:
@@ -44,7 +57,47 @@ def kernel_ns_per_lander_substep(n: int, substeps: int, repeats: int, spring: st
     return sec / (n * substeps) * 1e9
 
 
-def run(repeats: int = 5) -> dict:
+def planar_against_one_third(n: int, substeps: int, repeats: int, spring: str = "vrd",
+                             friction: float = 0.0) -> tuple[float, float]:
+    """ns per lander-substep of the planar and of the one-third kernel, timed in turn (best of
+    ``repeats`` each) on the same landing, so that a slow spell of the machine hits both."""
+    leg = LanderParams(spring_model=spring, ground_friction=friction)
+    third = LanderBatch([leg] * n)
+    planar = PlanarLanderBatch([PlanarLanderParams(leg=leg)] * n)
+    d1, r1 = np.full(n, 0.01), np.zeros(n, dtype=bool)
+    d2, r2 = np.full((n, 2), 0.01), np.zeros((n, 2), dtype=bool)
+    third.step(d1, r1, 10)  # compile / warm up
+    planar.step(d2, r2, 10)
+    t_third, t_planar = [], []
+    for _ in range(repeats):
+        t_third.append(best_time(lambda: third.step(d1, r1, substeps), 1))
+        t_planar.append(best_time(lambda: planar.step(d2, r2, substeps), 1))
+    scale = 1e9 / (n * substeps)
+    return min(t_planar) * scale, min(t_third) * scale
+
+
+def planar(repeats: int = 5) -> dict:
+    """The planar kernel's figures (see the module docstring)."""
+    out: dict = {"planar_sim_dt": DEFAULT_PLANAR_SIM_DT}
+    for spring, friction in (("vrd", 0.0), ("linear", 0.0), ("vrd", 0.3)):
+        for n, substeps in ((1, 50_000), (1024, 1_000)):
+            key = f"planar_{spring}_mu{friction:g}_N{n}"
+            ns, ns_third = planar_against_one_third(n, substeps, repeats, spring, friction)
+            out[f"{key}_ns_per_lander_substep"] = ns
+            out[f"{key}_one_third_ns_per_lander_substep"] = ns_third
+            out[f"{key}_ratio_to_one_third"] = ns / ns_third
+    params = PlanarLanderParams()
+    simulate_planar_landing(params, duration_s=0.01, record_every=None)  # warm
+    t_landing = best_time(lambda: simulate_planar_landing(params, record_every=None), repeats)
+    t_ref = best_time(lambda: reference_landing(params, duration_s=DEFAULT_DURATION_S), 1)
+    out["planar_substeps_per_landing"] = int(round(DEFAULT_DURATION_S / DEFAULT_PLANAR_SIM_DT))
+    out["planar_landing_s"] = t_landing
+    out["planar_reference_landing_s"] = t_ref
+    out["planar_speedup_vs_reference"] = t_ref / t_landing
+    return out
+
+
+def run(repeats: int = 5, with_planar: bool = True) -> dict:
     params = LanderParams()
     simulate_drop(params, duration_s=0.01, record_every=None)  # warm the compile cache
     n_drop = int(round(DEFAULT_DURATION_S / DEFAULT_SIM_DT))
@@ -75,6 +128,8 @@ def run(repeats: int = 5) -> dict:
     t_ref = best_time(lambda: reference_drop(params, duration_s=DEFAULT_DURATION_S), 1)
     out["reference_drop_s"] = t_ref
     out["speedup_vs_reference"] = t_ref / t_drop
+    if with_planar:
+        out.update(planar(repeats))
     return out
 
 
@@ -106,6 +161,19 @@ def main(argv: list[str] | None = None) -> int:
     table.add_row("scipy reference drop [s]", f"{res['reference_drop_s']:.2f}")
     table.add_row("full drop speed-up over the scipy reference",
                   f"{res['speedup_vs_reference']:.0f}x")
+    for spring, friction in (("vrd", 0.0), ("linear", 0.0), ("vrd", 0.3)):
+        for n in (1, 1024):
+            key = f"planar_{spring}_mu{friction:g}_N{n}"
+            table.add_row(f"planar {spring}, mu = {friction:g}, N = {n}: ns per lander-substep "
+                          "(one-third, ratio)",
+                          f"{res[key + '_ns_per_lander_substep']:.1f} "
+                          f"({res[key + '_one_third_ns_per_lander_substep']:.1f}, "
+                          f"{res[key + '_ratio_to_one_third']:.2f}x)")
+    table.add_row(f"planar landing ({res['planar_substeps_per_landing']} substeps) [s]",
+                  f"{res['planar_landing_s']:.4f}")
+    table.add_row("scipy reference planar landing [s]", f"{res['planar_reference_landing_s']:.2f}")
+    table.add_row("planar landing speed-up over the scipy reference",
+                  f"{res['planar_speedup_vs_reference']:.0f}x")
     Console(width=170).print(table)
     return 0
 

@@ -1,8 +1,8 @@
 """The landing-stability envelope of the passive designs on the planar (3 d.o.f.) model.
 
     python -m experiments.stability_envelope [--out results/envelope] [--json] [--quick]
-        [--drop-height 0.3] [--friction 0.3] [--duration 1.5] [--samples 1] [--seed 0]
-        [--no-cache]
+        [--grid 17] [--designs NAMES] [--drop-height 0.3] [--friction 0.3] [--soil paper]
+        [--duration 1.5] [--samples 1] [--seed 0] [--no-cache]
 
 For each passive design (the spring models of Sec 3.3 with Table 2's hinge damping, and the VRD
 with its ratchets engaged from touchdown) it lands the three-legged lander on a grid of touchdown
@@ -323,6 +323,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results/envelope"))
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="a 5x5 grid, two designs")
+    parser.add_argument("--grid", type=int, default=17,
+                        help="cells per axis of each chart (default 17)")
+    parser.add_argument("--designs", default=None,
+                        help="comma-separated design names (default: every passive design)")
     parser.add_argument("--drop-height", type=float, default=0.3,
                         help="drop height setting the vertical touchdown speed [m] (default 0.3)")
     parser.add_argument("--friction", type=float, default=0.3, help="mu of the ground")
@@ -336,13 +340,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         base = PlanarLanderParams(soil_model=args.soil).with_leg(
             drop_height_m=args.drop_height, ground_friction=args.friction)
-        if args.quick:
-            grid = Grid.regular(5, 5, 5)
-            designs = [d for d in passive_designs() if d.name in ("passive-vrd",
-                                                                  "passive-vrd-ratchet")]
-        else:
-            grid = Grid.regular()
-            designs = passive_designs()
+        if args.grid < 2:
+            raise ValueError(f"--grid {args.grid!r} is outside its valid range [2, inf)")
+        n = 5 if args.quick else args.grid
+        grid = Grid.regular(n, n, n)
+        designs = passive_designs()
+        names = ("passive-vrd,passive-vrd-ratchet" if args.quick and args.designs is None
+                 else args.designs)
+        if names is not None:
+            known = {d.name: d for d in designs}
+            unknown = [x for x in names.split(",") if x not in known]
+            if unknown:
+                raise ValueError(f"--designs {','.join(unknown)} unknown; valid: "
+                                 f"{', '.join(known)}")
+            designs = [known[x] for x in names.split(",")]
         result = run(designs, grid, base, args.out, use_cache=not args.no_cache,
                      duration_s=args.duration, samples=args.samples, seed=args.seed)
     except ValueError as exc:

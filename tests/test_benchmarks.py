@@ -29,6 +29,15 @@ def test_bench_physics_reports_every_figure(capsys):
     for key in ("drops_per_s", "batched_drops_per_s", "reference_drop_s", "speedup_vs_reference"):
         assert positive(res[key])
     assert res["substeps_per_drop"] == round(res["duration_s"] / res["sim_dt"])
+    for spring, friction in (("vrd", 0.0), ("linear", 0.0), ("vrd", 0.3)):
+        for n in (1, 1024):
+            key = f"planar_{spring}_mu{friction:g}_N{n}"
+            assert positive(res[key + "_ns_per_lander_substep"])
+            assert math.isclose(res[key + "_ratio_to_one_third"],
+                                res[key + "_ns_per_lander_substep"]
+                                / res[key + "_one_third_ns_per_lander_substep"])
+    for key in ("planar_landing_s", "planar_reference_landing_s", "planar_speedup_vs_reference"):
+        assert positive(res[key])
 
 
 def test_bench_env_reports_both_vector_timings(capsys):

@@ -614,7 +614,8 @@ R = _layout("R", " ".join(
     [f"S_{n}" for n in STATE.__members__] + [f"A_{n}" for n in ACC.__members__]
     + "CP SP C1 S1 C2 S2 BIG".split() + _CONST_NAMES.split()
     + "MU VTOL TH0 CODE PRE KLIN F ROW0 INV_H END_EXCESS M0 CH1 CH2 R1 R2 VSET2 WSET".split()
-    + "DRUM1 DRUM2 MK1 MK2 NC VFX VFY VFP VF1 VF2 PEAK_MAG2".split()))
+    + "DRUM1 DRUM2 MK1 MK2 NC VFX VFY VFP VF1 VF2 PEAK_MAG2".split()
+    + "O_NC O_D1 O_D2 O_MARGIN O_DMIN O_SPEED2".split()))
 _N_ROWS = len(R)
 _S0 = int(R.S_X)  # the state rows start here, in STATE's order
 _A0 = int(R.A_T)  # the accumulator rows, in ACC's order
@@ -817,9 +818,10 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             sc[R.MK2, j] = _spring_law(code, phi2, klin * phi2, pre * _atan(f * phi2),
                                        sc[R.DRUM2, j])
         for j in range(m):
-            _observed_metrics(sc, j)  # the metrics of the state reached
-        for j in range(m):
             _kick(sc, j, dt)
+        for j in range(m):  # the metrics of the state reached, from the kick's geometry
+            _position_metrics(sc, j, sc[R.O_NC, j], sc[R.O_D1, j], sc[R.O_D2, j],
+                              sc[R.O_MARGIN, j], sc[R.O_DMIN, j], sc[R.O_SPEED2, j])
         for j in range(m):
             _substep_drift(sc, j, dt, inv_dt)
     for j in range(m):
@@ -887,6 +889,28 @@ def _kick(sc, j, dt):
         sc[R.MK2, j], ch1, ch2, cst)
     sc[R.S_DENT1, j] = de1
     sc[R.S_DENT23, j] = de2
+    # the observables of the state reached, for its metrics (docs §7), from its geometry
+    h = sc[R.H, j]
+    ta = sc[R.TA, j]
+    xs = xi1 + 2.0 * xi2
+    es = eta1 + 2.0 * eta2
+    ml_imt = sc[R.ML, j] * imt
+    mch = sc[R.MC, j] * h * imt
+    gx = x + ml_imt * (xs * cp - es * sp) - mch * sp
+    gy = y + ml_imt * (xs * sp + es * cp) + mch * cp
+    s_g = (ca * gx - sa * gy) + ta * (sa * gx + ca * gy)
+    s_1 = tf1 + ta * d1
+    s_2 = tf2 + ta * d2
+    m_lo = s_g - (s_1 if s_1 < s_2 else s_2)
+    m_hi = (s_2 if s_1 < s_2 else s_1) - s_g
+    vcx = vx - h * vp * cp
+    vcy = vy - h * vp * sp
+    sc[R.O_NC, j] = sa * (x - h * sp) + ca * (y + h * cp)
+    sc[R.O_D1, j] = d1
+    sc[R.O_D2, j] = d2
+    sc[R.O_MARGIN, j] = m_lo if m_lo < m_hi else m_hi
+    sc[R.O_DMIN, j] = dc0 if dc0 < dc1 else dc1
+    sc[R.O_SPEED2, j] = vcx * vcx + vcy * vcy
     # No adhesion (docs §6 step 2): a contact that pulled at the end of the last step (its damper
     # outpulling its spring) is off in this one, so that no foot stays held to the ground
     pulled1 = sc[R.A_PULLED1, j] != 0.0

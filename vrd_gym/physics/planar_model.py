@@ -136,6 +136,16 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
     def lowest(tau: float) -> float:
         return min(foot_distance(tau, 0), foot_distance(tau, 1))
 
+    def _lowest_on_fall(taus: np.ndarray) -> np.ndarray:
+        """The lowest foot's distance at many instants (the scan, vectorised; the same
+        arithmetic as foot_distance)."""
+        psi = psi_n + omega * taus
+        c, s = np.cos(psi), np.sin(psi)
+        ox = o_n[0] + vx * taus + (com_n[0] - (com[0] * c - com[1] * s))
+        oy = o_n[1] + (vy_n * taus - 0.5 * g * taus * taus) + (com_n[1] - (com[0] * s + com[1] * c))
+        dist = [sa * (ox + f[0] * c - f[1] * s) + ca * (oy + f[0] * s + f[1] * c) for f in feet]
+        return np.minimum(dist[0], dist[1])
+
     def where(tau: float) -> str:
         return (f"touchdown_pitch_deg = {params.touchdown_pitch_deg!r}, "
                 f"touchdown_pitch_rate_deg_s = {params.touchdown_pitch_rate_deg_s!r}, "
@@ -160,7 +170,8 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
         tau_end = max(0.05, 0.3 / -vy_n)
         taus = np.concatenate([np.linspace(tau_r, 0.0, FALL_SCAN_POINTS),
                                np.linspace(0.0, tau_end, FALL_SCAN_POINTS)[1:]])
-        hit = next((k for k, t in enumerate(taus) if lowest(float(t)) <= 0.0), None)
+        below = np.flatnonzero(_lowest_on_fall(taus) <= 0.0)
+        hit = int(below[0]) if below.size else None
         if hit is None:
             raise ValueError(f"the lander never reaches the ground ({where(tau_end)}); valid: a "
                              "normal approach speed > 0")
