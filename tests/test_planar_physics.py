@@ -79,12 +79,14 @@ def test_energy_balance_at_the_default_step_and_falling_with_it(changes, ratchet
     leg = {"drop_height_m": 0.3, **changes.pop("leg", {})}
     params = PlanarLanderParams(**changes).with_leg(**leg)
     errors = []
-    for dt in (DEFAULT_PLANAR_SIM_DT, DEFAULT_PLANAR_SIM_DT / 2):
+    for dt in (DEFAULT_PLANAR_SIM_DT, DEFAULT_PLANAR_SIM_DT / 4):
         m = simulate_planar_landing(params, sim_dt=dt, duration_s=0.5, record_every=None,
                                     ratchet=ratchet).metrics
         errors.append(m.energy_balance_error / m.energy_initial)
     assert errors[0] < 2e-3
-    assert errors[1] < errors[0] / 1.5, errors
+    # falling with the step, from the default down (first order: a quarter of the step gives a
+    # quarter of the error; coarser steps can cancel errors by chance)
+    assert errors[1] < errors[0] / 2.0, errors
     if params.soil_model == "plastic":
         assert m.dissipated_soil > 0.0
     if ratchet:

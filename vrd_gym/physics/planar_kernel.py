@@ -96,6 +96,11 @@ ACC = _layout("ACC", """
 """)
 N_ACC = len(ACC)
 
+#: Penetrations below this are rounding, not contact [m]: a touchdown state puts its first foot
+#: on the ground to the last bit of one arithmetic, which another may place 1e-17 m inside it,
+#: switching the ground damper on one step early (4e-9 N of spring force at this depth).
+CONTACT_ROUNDING_M = 1e-12
+
 #: Legs 2 and 3 in the body frame: radial direction (-1/2, +-sqrt(3)/2) (in-plane, out-of-plane).
 _C2 = -0.5
 _SQ = 0.8660254037844386  # sqrt(3)/2
@@ -213,7 +218,7 @@ def _soil(d, vn, dent, kgd, kun, cgd):
     pen = -d
     dent_e = dent if dent > pen else pen
     f_free = kgd * pen + (kun - kgd) * (pen - dent_e)
-    contact = f_free > 0.0 and f_free - cgd * vn > 0.0
+    contact = pen > CONTACT_ROUNDING_M and f_free > 0.0 and f_free - cgd * vn > 0.0
     return f_free, (f_free if contact else 0.0), (cgd if contact else 0.0), dent_e
 
 
@@ -224,7 +229,7 @@ def _corner(x, y, cp, sp, u, w, sa, ca, vx, vy, vpsi, kgd, cgd):
     jp = sa * (-w * cp - u * sp) + ca * (-w * sp + u * cp)
     vn = sa * vx + ca * vy + jp * vpsi
     f_free = -kgd * d
-    contact = d < 0.0 and f_free - cgd * vn > 0.0
+    contact = d < -CONTACT_ROUNDING_M and f_free - cgd * vn > 0.0
     return d, jp, f_free, (f_free if contact else 0.0), (cgd if contact else 0.0)
 
 

@@ -176,9 +176,18 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
             raise ValueError(f"the lander never reaches the ground ({where(tau_end)}); valid: a "
                              "normal approach speed > 0")
         lo, hi = float(taus[hit - 1]), float(taus[hit])
-        roots = [brentq(foot_distance, lo, hi, args=(f,), xtol=1e-15,
-                        rtol=4 * np.finfo(float).eps)
-                 for f in range(2) if foot_distance(hi, f) <= 0.0 < foot_distance(lo, f)]
+        roots = []
+        for f in range(2):
+            if foot_distance(hi, f) <= 0.0 < foot_distance(lo, f):
+                root = brentq(foot_distance, lo, hi, args=(f,), xtol=1e-15,
+                              rtol=4 * np.finfo(float).eps)
+                step = 4.0 * np.finfo(float).eps * max(abs(root), hi - lo)
+                for _ in range(64):  # the contact, not a hair past it
+                    if foot_distance(root, f) >= 0.0:
+                        break
+                    root = max(root - step, lo)
+                    step *= 2.0
+                roots.append(root)
         tau_star = min(roots)
     o, psi = o_at(tau_star)
     vo = np.array([vx, vy_n - g * tau_star]) + omega * h_g * np.array([math.cos(psi),
