@@ -69,7 +69,7 @@ def study(duration_s: float = 0.25, steps=STEPS, springs=SPRING_MODELS,
                 half = runs[k + 1].metrics if k + 1 < len(runs) else None
                 pos, ang = _traj_diff(run, ref)
 
-                def change(name):
+                def change(name, m=m, half=half):
                     return None if half is None else abs(getattr(m, name) / getattr(half, name) - 1)
 
                 rows.append({

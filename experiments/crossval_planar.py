@@ -36,7 +36,6 @@ import numpy as np
 from vrd_gym.jsonsafe import json_safe
 from vrd_gym.params import SPRING_MODELS
 from vrd_gym.params_planar import PlanarLanderParams
-from vrd_gym.physics import kernel as K
 from vrd_gym.physics import planar_kernel as PK
 from vrd_gym.physics.model import TableSet
 from vrd_gym.physics.planar_metrics import (
@@ -64,7 +63,8 @@ __all__ = [
     "quick_cases",
 ]
 
-#: Bounds: trajectories (relative), metrics (relative), out-of-plane motion (absolute, m / rad).
+#: Bounds: trajectories (relative), metrics (relative), out-of-plane motion (positions and angles
+#: absolute, m / rad; velocities relative to the landing's own).
 BOUND_TRAJECTORY = 1e-3
 BOUND_METRIC = 5e-3
 BOUND_OUT_OF_PLANE = 1e-9
@@ -301,7 +301,7 @@ class MujocoPlanarLander:
         stops = []
         for k, dof in enumerate(self.hinge_dof):
             phi = float(d.qpos[self.hinge_qpos[k]])
-            mk = float(K.spring_torque(phi, self.row, self.tables.array)[0])
+            mk = float(PK.spring_torque(phi, self.row, self.tables.array)[0])
             over = phi - self.phi_end
             ks_free = self.kend * over
             stop = over > 0.0 and ks_free + self.cend * v[dof] > 0.0
@@ -404,7 +404,7 @@ class MujocoPlanarLander:
         mj.mj_forward(m, d)
         for k in range(3):
             phi = float(d.qpos[self.hinge_qpos[k]])
-            e += float(K.spring_torque(phi, self.row, self.tables.array)[1])
+            e += float(PK.spring_torque(phi, self.row, self.tables.array)[1])
             over = phi - self.phi_end
             e += 0.5 * self.kend * over * over if over > 0.0 else 0.0
             pen = -float(self.n @ d.site_xpos[self.feet[k]])
@@ -810,9 +810,16 @@ def compare_case(case: Case, dt: float = DEFAULT_PLANAR_SIM_DT, duration_s: floa
                  "slide_distance": pos_range}
         metric[name] = abs(b - a) / max(abs(a), floor.get(name, 1e-12))
     flags = all(getattr(ours.metrics, f) == getattr(theirs["metrics"], f) for f in COMPARED_FLAGS)
-    op = theirs["out_of_plane"]
-    names = ("sideways_m", "sideways_velocity_m_s", "tilt_rad", "off_axis_rate_rad_s",
-             "leg2_minus_leg3_rad", "leg2_minus_leg3_rate_rad_s")
+    # out of the plane: positions [m] and angles [rad] as they are, velocities relative to the
+    # landing's own (the speed of O, the largest of the pitch and leg rates)
+    op = theirs["out_of_plane"].copy()
+    speed = max(float(np.hypot(s[:, PK.STATE.VX], s[:, PK.STATE.VY]).max()), 1e-12)
+    rate = max(float(np.abs(s[:, PK.STATE.VPITCH : PK.STATE.VPHI23 + 1]).max()), 1e-12)
+    op[:, 1] /= speed
+    op[:, 3] /= rate
+    op[:, 5] /= rate
+    names = ("sideways_m", "sideways_velocity_rel", "tilt_rad", "off_axis_rate_rel",
+             "leg2_minus_leg3_rad", "leg2_minus_leg3_rate_rel")
     out_of_plane = {n: float(op[:end, k].max()) for k, n in enumerate(names)}
     out_full = {n: float(op[:, k].max()) for k, n in enumerate(names)}
     growth = _growth_rate(ours.time, op.max(axis=1), end)
@@ -953,7 +960,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                       "" if math.isnan(growth) else f"{growth:.0f}",
                       "yes" if r.passed else "[bold red]no[/]")
     console.print(table)
-    console.print(f"model check (MuJoCo 3D vs the planar hand derivation): "
+    console.print("model check (MuJoCo 3D vs the planar hand derivation): "
                   + ", ".join(f"{k} {v:.1e}" for k, v in model_check.items()))
     s = payload["summary"]
     console.print(f"{s['passed']}/{s['cases']} within the bounds; over the ground phase the "

@@ -160,7 +160,7 @@ def test_touchdown_is_the_first_contact_of_the_ballistic_fall():
         com_h = (p.chassis_mass_kg * p.chassis_com_height_m + 3 * p.leg.leg_mass_kg
                  * p.leg.leg_com_distance_m * math.sin(p.leg.rest_angle_rad)) / p.total_mass_kg
 
-        def com(s):
+        def com(s, com_h=com_h):
             return np.array([s[PK.STATE.X] - com_h * math.sin(s[PK.STATE.PITCH]),
                              s[PK.STATE.Y] + com_h * math.cos(s[PK.STATE.PITCH])])
 

@@ -32,7 +32,8 @@ import numpy as np
 # The laws shared with the one-third core (spring models, drum torque, branch-free atan/cos/sin):
 # the one place this core imports them from.
 from . import kernel as K
-from .kernel import SINCOS_MAX_ARG, _atan, _cos_sin, _cos_sin_scalar, _spring_law, spring_torque
+from .kernel import (SINCOS_MAX_ARG, _TWO_OVER_PI, _atan, _cos_sin, _cos_sin_scalar,  # noqa: F401
+                     _spring_law, spring_torque)
 
 __all__ = [
     "ACC",
@@ -764,7 +765,7 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         sc[R.VTOL, j] = p[K.P_VTOL]
         sc[R.TH0, j] = p[K.P_TH0]
         sc[R.CODE, j] = p[K.P_SPRING]
-        sc[R.PRE, j] = K._TWO_OVER_PI * p[K.P_M0]
+        sc[R.PRE, j] = _TWO_OVER_PI * p[K.P_M0]
         sc[R.KLIN, j] = p[K.P_K]
         sc[R.F, j] = p[K.P_F]
         sc[R.ROW0, j] = row * 2 * n_table
