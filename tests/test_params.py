@@ -8,7 +8,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vrd_gym.params import GRAVITY_PRESETS, LanderParams, resolve_gravity
-from vrd_gym.simulation import simulate_drop
+from vrd_gym.physics.model import stiffest_vibration
+from vrd_gym.simulation import DEFAULT_SIM_DT, MAX_OMEGA_DT, simulate_drop
 
 
 def test_table2_defaults_and_derived_values():
@@ -110,7 +111,10 @@ _INSIDE = {
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.fixed_dictionaries(_INSIDE))
 def test_property_inside_ranges_drop_is_finite(values):
-    m = simulate_drop(LanderParams(**values), duration_s=0.3, record_every=None).metrics
+    p = LanderParams(**values)
+    # the default step, or the one that resolves a light leg (a coarser one is refused)
+    dt = min(DEFAULT_SIM_DT, MAX_OMEGA_DT / stiffest_vibration(p)[0])
+    m = simulate_drop(p, sim_dt=dt, duration_s=0.3, record_every=None).metrics
     for name, value in m.to_dict().items():
         if isinstance(value, float) and name not in (
             "inversion_time", "deceleration_time", "bottom_out_time", "theoretical_best",

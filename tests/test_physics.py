@@ -216,9 +216,16 @@ def test_bottoming_out_is_a_reported_event_not_a_failure():
 
 
 def test_non_finite_state_raises_a_clear_error():
+    # a step that cannot resolve the contact is refused before anything runs ...
     p = LanderParams(ground_stiffness_N_per_m=1e12)
-    with pytest.raises(SimulationError, match="non-finite"):
+    with pytest.raises(ValueError, match="sim_dt = 0.001.*ground_stiffness_N_per_m"):
         simulate_drop(p, sim_dt=1e-3, record_every=None)
+    # ... and a state that stops being finite all the same is reported, naming the lander
+    batch = LanderBatch([LanderParams()])
+    batch.state[0, 1] = np.nan
+    batch.step(np.array([0.01]), np.array([False]), 10)
+    with pytest.raises(SimulationError, match="lander 0 became non-finite"):
+        batch.check_finite()
 
 
 def test_bad_step_arguments():

@@ -11,12 +11,23 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
+from .atomic import atomic_path, check_writable_file
 from .benchmark import cli as benchmark_cli
 from .jsonsafe import json_safe
 from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams, resolve_gravity
-from .simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, SimulationError, simulate_drop
+from .simulation import (
+    DEFAULT_DURATION_S,
+    DEFAULT_SIM_DT,
+    ENERGY_TOLERANCE,
+    EnergyBalanceWarning,
+    SimulationError,
+    energy_balance_message,
+    simulate_drop,
+)
 
 __all__ = ["main"]
 
@@ -67,7 +78,11 @@ def _add_simulate(sub) -> None:
     p = sub.add_parser(
         "simulate",
         help="run one drop and print its metrics",
-        description="Simulate one landing of the one-third lander model (Table 2 by default).",
+        description="Simulate one landing of the one-third lander model (Table 2 by default). "
+                    "Every option is checked before the simulation (the step against the "
+                    "lander's stiffest vibration, the run's length, the --plot file); a "
+                    "landing whose energy balance is off by more than "
+                    f"{ENERGY_TOLERANCE:.0%} of its initial energy is refused (exit status 2).",
     )
     p.add_argument("--spring", choices=SPRING_MODELS, default="vrd", help="spring model (Sec 3.3)")
     p.add_argument("--undamped", action="store_true", help="no hinge damping (c = 0)")
@@ -93,7 +108,9 @@ def _add_simulate(sub) -> None:
                    help=f"integrator step [s] (default {DEFAULT_SIM_DT:g})")
     p.add_argument("--duration", type=_float("--duration"), default=DEFAULT_DURATION_S,
                    metavar="S", help=f"time simulated after touchdown [s] (default {DEFAULT_DURATION_S:g})")
-    p.add_argument("--plot", metavar="FILE.png", help="write y_G and y_G'' against time")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="write y_G and y_G'' against time (any format matplotlib writes: .png, "
+                        ".pdf, .svg, ...; checked before the simulation)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -144,7 +161,29 @@ def _summary(m, params: LanderParams, args) -> str:
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
-def _plot(result, path: str) -> None:
+def _plot_format(path: str) -> str:
+    """The file format of ``--plot`` from its suffix; _OptionError if matplotlib cannot write
+    it or the file cannot be written (both checked before the simulation)."""
+    try:
+        import matplotlib  # noqa: PLC0415 (optional dependency)
+
+        matplotlib.use("Agg")
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
+    except ImportError:
+        raise _OptionError("--plot needs matplotlib (pip install -e '.[plot]')") from None
+    formats = FigureCanvasAgg.get_supported_filetypes()
+    fmt = Path(path).suffix.lstrip(".").lower()
+    if fmt not in formats:
+        raise _OptionError(f"--plot: {path!r} has no image suffix matplotlib writes; valid: "
+                           f"{', '.join('.' + f for f in sorted(formats))}")
+    try:
+        check_writable_file(path, "--plot")
+    except ValueError as exc:
+        raise _OptionError(str(exc)) from None
+    return fmt
+
+
+def _plot(result, path: str, fmt: str) -> None:
     import matplotlib  # noqa: PLC0415 (optional dependency)
 
     matplotlib.use("Agg")
@@ -168,30 +207,38 @@ def _plot(result, path: str) -> None:
     fig.suptitle(f"{p.spring_model} ({'damped' if p.damped else 'undamped'}), H = "
                  f"{p.effective_drop_height_m:.3f} m, g = {p.gravity_m_s2:g} m/s$^2$")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic_path(path) as tmp:  # a half-written figure never appears under its name
+        fig.savefig(tmp, dpi=120, format=fmt)
     plt.close(fig)
 
 
 def _simulate(args: argparse.Namespace) -> int:
     params = _params_from_args(args)
+    fmt = _plot_format(args.plot) if args.plot else ""
     try:
-        result = simulate_drop(
-            params,
-            sim_dt=args.sim_dt,
-            duration_s=args.duration,
-            ratchet=args.ratchet,
-            record_every=1 if args.plot else None,
-        )
+        with warnings.catch_warnings():
+            # (a landing beyond the energy tolerance is refused below, in one line)
+            warnings.simplefilter("ignore", EnergyBalanceWarning)
+            result = simulate_drop(
+                params,
+                sim_dt=args.sim_dt,
+                duration_s=args.duration,
+                ratchet=args.ratchet,
+                record_every=1 if args.plot else None,
+            )
     except ValueError as exc:
         msg = str(exc)
         if msg.startswith("sim_dt"):
             msg = "--sim-dt: " + msg
         elif msg.startswith("duration_s"):
-            msg = "--duration: " + msg
-        raise _OptionError(msg) from None
+            msg = "--duration (at --sim-dt): " + msg
+        raise _OptionError(_option_message(msg)) from None
     m = result.metrics
+    energy = energy_balance_message(m, args.sim_dt)
+    if energy is not None:  # the numbers are not the model's: refused (ENERGY_TOLERANCE)
+        raise _OptionError(f"--sim-dt: {energy}")
     if args.plot:
-        _plot(result, args.plot)
+        _plot(result, args.plot, fmt)
     if args.json:
         out = m.to_dict()
         out["params"] = params.to_dict()

@@ -12,11 +12,14 @@ radians. Paper symbols are given next to each field.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
 __all__ = [
     "GRAVITY_PRESETS",
+    "MAX_TOUCHDOWN_SPEED_M_S",
+    "OPTIONAL_FIELDS",
     "SPRING_MODELS",
     "LanderParams",
     "ParamsCache",
@@ -52,6 +55,18 @@ _TABLE4_SPRING_DEFAULTS: dict[str, tuple[float, float]] = {
     "preloaded": (1.0, 3.64),
     "preloaded-zero-stiffness": (2.27, 0.0),
 }
+
+#: The fastest touchdown the model takes [m/s] (``touchdown_velocity_m_s``, or sqrt(2 g H) from
+#: ``drop_height_m`` and ``gravity_m_s2``): thirty times the fastest landing of the paper's
+#: Table 5 (3.4 m/s), a deceleration of about 4000 g over Table 2's 0.13 m stroke. Far beyond
+#: what the leg is for, and it keeps every derived energy and deceleration a finite number.
+MAX_TOUCHDOWN_SPEED_M_S = 100.0
+
+#: The fields that take ``None`` (a default computed from the others); every other field but
+#: ``spring_model`` and ``damped`` must be a real number.
+OPTIONAL_FIELDS: frozenset[str] = frozenset(
+    {"leg_inertia_kgm2", "touchdown_velocity_m_s", "spring_preload_Nm", "spring_rate_Nm_per_rad"}
+)
 
 # Table 2: E_d = (m/3) g H and F_y = E_d / Y_d, the constant foot force the drum is synthesised for.
 _TABLE2_FOOT_FORCE_N = (0.9 / 3.0) * 9.81 * 0.5 / 0.13
@@ -101,7 +116,15 @@ class LanderParams:
     ``m/3`` on the leg (:attr:`chassis_mass_per_leg_kg`).
 
     All values are validated on construction; an invalid one raises :class:`ValueError` naming
-    the parameter, its value and its valid range. Use :meth:`replace` for variations.
+    the parameter, its value and its valid range: a number field takes a real number (not a
+    bool, a string or None, except the fields of :data:`OPTIONAL_FIELDS`), finite and within its
+    range; the touchdown speed (given, or sqrt(2 g H)) is at most
+    :data:`MAX_TOUCHDOWN_SPEED_M_S` (0 is a set-down at rest: the physics takes it, the
+    environments, whose reward is normalised by the drop, do not), and every derived quantity
+    the physics uses must be a finite number. Whether the VRD drum can be synthesised, and whether an integrator step
+    resolves the lander, is checked where the drum and the step are known
+    (:func:`vrd_gym.physics.synthesis.synthesize`, :class:`vrd_gym.simulation.LanderBatch`).
+    Use :meth:`replace` for variations.
     """
 
     # --- the VRD spring and drum (Table 2, Sec 3.1) -----------------------------------------
@@ -156,11 +179,13 @@ class LanderParams:
         "u_deg": _Range(-90.0, 90.0, low_open=True, high_open=True),
         "stroke_m": _Range(0.0, low_open=True),
         "drop_height_m": _Range(0.0),
-        "touchdown_velocity_m_s": _Range(0.0),
+        "touchdown_velocity_m_s": _Range(0.0, MAX_TOUCHDOWN_SPEED_M_S),
         "gravity_m_s2": _Range(0.0, low_open=True),
         "hinge_damping_Nms_per_rad": _Range(0.0),
         "ground_stiffness_N_per_m": _Range(0.0, low_open=True),
-        "ground_damping_Ns_per_m": _Range(0.0),
+        # (10^4 times the critical damping of Table 2's ground; far beyond, the contact's
+        # implicit damping solve loses its precision)
+        "ground_damping_Ns_per_m": _Range(0.0, 1e6),
         "ground_friction": _Range(0.0),
         "friction_velocity_tolerance_m_s": _Range(0.0, low_open=True),
         "spring_preload_Nm": _Range(0.0),
@@ -183,18 +208,20 @@ class LanderParams:
                 if not isinstance(value, bool):
                     raise ValueError(f"damped must be True or False; got {value!r}")
                 continue
-            if value is None:
-                continue
-            try:
-                x = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"{f.name} must be a number; got {value!r}") from None
             rng = self._RANGES[f.name]
+            if value is None and f.name in OPTIONAL_FIELDS:
+                continue
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                none = " or None" if f.name in OPTIONAL_FIELDS else ""
+                raise ValueError(f"{f.name} must be a number{none} in {rng.describe()}; got "
+                                 f"{value!r}")
+            x = float(value)
             if not math.isfinite(x) or not rng.contains(x):
                 raise ValueError(f"{f.name} = {value!r} is outside its valid range {rng.describe()}")
             object.__setattr__(self, f.name, x)
         self._check_spring_arguments()
         self._check_geometry()
+        self._check_drop()
 
     # ------------------------------------------------------------------ validation helpers --
     def _check_spring_arguments(self) -> None:
@@ -234,6 +261,47 @@ class LanderParams:
                 f"valid range (0, {y_max:.6g})"
             )
 
+    def _check_drop(self) -> None:
+        # the touchdown speed, and every derived quantity the physics reads, finite
+        v = self.touchdown_speed_m_s
+        if self.touchdown_velocity_m_s is None and not v <= MAX_TOUCHDOWN_SPEED_M_S:
+            h_max = MAX_TOUCHDOWN_SPEED_M_S**2 / (2.0 * self.gravity_m_s2)
+            raise ValueError(
+                f"drop_height_m = {self.drop_height_m!r} with gravity_m_s2 = "
+                f"{self.gravity_m_s2!r} gives a touchdown speed sqrt(2 g H) = {v:.6g} m/s, "
+                f"above the model's {MAX_TOUCHDOWN_SPEED_M_S:g} m/s; valid range of "
+                f"drop_height_m (0, {h_max:.6g}]"
+            )
+        def derived() -> dict[str, tuple[float, bool]]:  # what: (value, may be zero)
+            return {
+                "the full-stroke angle Delta beta (Eq 5)": (self.stroke_angle_rad, False),
+                "the available stroke": (self.available_stroke_m, False),
+                "the touchdown time v/g": (self.touchdown_time_s, True),
+                "the effective drop height v^2/(2 g)": (self.effective_drop_height_m, True),
+                "the best possible deceleration v^2/(2 Y)": (
+                    self.best_possible_deceleration_m_s2, True),
+                "the chassis weight (m/3) g": (
+                    self.chassis_mass_per_leg_kg * self.gravity_m_s2, False),
+                "the leg's inertia about its hinge m_l a^2 + I": (
+                    self.leg_mass_kg * self.leg_com_distance_m * self.leg_com_distance_m
+                    + self.leg_inertia_about_com_kgm2, False),
+            }
+
+        try:
+            values = derived()
+        except (OverflowError, ZeroDivisionError):
+            values = {"a derived quantity": (math.inf, False)}
+        for what, (value, zero_ok) in values.items():
+            if not (math.isfinite(value) and (value > 0.0 or (zero_ok and value == 0.0))):
+                raise ValueError(
+                    f"{what} = {value!r} is not a positive finite number for these parameters "
+                    f"(drop_height_m = {self.drop_height_m!r}, touchdown_velocity_m_s = "
+                    f"{self.touchdown_velocity_m_s!r}, gravity_m_s2 = {self.gravity_m_s2!r}, "
+                    f"lander_mass_kg = {self.lander_mass_kg!r}, leg_mass_kg = "
+                    f"{self.leg_mass_kg!r}, leg_length_m = {self.leg_length_m!r}, stroke_m = "
+                    f"{self.stroke_m!r}, leg_inertia_kgm2 = {self.leg_inertia_kgm2!r})"
+                )
+
     # --------------------------------------------------------------------- derived values --
     @property
     def chassis_mass_per_leg_kg(self) -> float:
@@ -255,7 +323,7 @@ class LanderParams:
         """The leg's rotational inertia about its CoM (slender rod m_l s^2 / 12 by default)."""
         if self.leg_inertia_kgm2 is not None:
             return self.leg_inertia_kgm2
-        return self.leg_mass_kg * self.leg_length_m**2 / 12.0
+        return self.leg_mass_kg * self.leg_length_m * self.leg_length_m / 12.0
 
     @property
     def end_angle_rad(self) -> float:

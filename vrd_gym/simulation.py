@@ -9,6 +9,7 @@ optionally, its time history.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -24,15 +25,30 @@ from .physics.metrics import (
     drop_constants,
     metrics_from_acc,
 )
-from .physics.model import TableSet, drum_design, initial_acc, initial_state, pack_params
+from .physics.model import (
+    TableSet,
+    drum_design,
+    initial_acc,
+    initial_state,
+    pack_params,
+    stiffest_vibration,
+)
 from .physics.threads import Stepper
 
 __all__ = [
     "DEFAULT_DURATION_S",
     "DEFAULT_SIM_DT",
+    "ENERGY_TOLERANCE",
+    "MAX_OMEGA_DT",
+    "MAX_RECORDED_SAMPLES",
+    "MAX_SIM_DT",
+    "MAX_SUBSTEPS",
     "DropResult",
+    "EnergyBalanceWarning",
     "LanderBatch",
     "SimulationError",
+    "check_sim_dt",
+    "energy_balance_message",
     "simulate_batch",
     "simulate_drop",
 ]
@@ -43,10 +59,79 @@ __all__ = [
 DEFAULT_SIM_DT = 5e-5
 #: Default simulated time after touchdown [s]: the deceleration, the inversion and the rebound.
 DEFAULT_DURATION_S = 1.0
+#: The largest integrator step [s] any simulation takes (the step-resolution check below
+#: usually asks for less).
+MAX_SIM_DT = 1e-2
+#: The step must resolve the lander's stiffest vibration (:func:`check_sim_dt`):
+#: ``omega_max * sim_dt`` at most this, at least 4 pi (12.6) steps per period. Up to it the
+#: energy balance of every spring model stays within 0.3 % (stiff grounds, end stops and
+#: preloads included; the leapfrog itself is stable up to 2).
+MAX_OMEGA_DT = 0.5
+#: The most substeps one :func:`simulate_drop` / :func:`simulate_batch` runs (``duration_s /
+#: sim_dt``): 1e8, about ten seconds of the kernel for one lander (5000 s at the default step).
+MAX_SUBSTEPS = 100_000_000
+#: The most time-history samples :func:`simulate_drop` records (``duration_s / (sim_dt *
+#: record_every)``): 2e5, about 50 MB (10 s after touchdown at the default step, every step).
+MAX_RECORDED_SAMPLES = 200_000
+#: The energy balance of a landing, ``|E_final + dissipated - E_initial|``, may be at most this
+#: fraction of its initial energy ``E_initial`` (the energy at touchdown, which is also that at
+#: release); beyond it the integrator did not resolve the landing and its numbers are not to
+#: be trusted: :func:`simulate_drop`, :func:`simulate_batch` and the environments warn
+#: (:class:`EnergyBalanceWarning`), ``vrd-gym simulate`` refuses with exit status 2. At the
+#: default step the balance holds to about 1e-4.
+ENERGY_TOLERANCE = 0.01
 
 
 class SimulationError(RuntimeError):
     """The simulation stopped being finite (the message names the lander and its parameters)."""
+
+
+class EnergyBalanceWarning(RuntimeWarning):
+    """A landing's energy balance is off by more than :data:`ENERGY_TOLERANCE` of its initial
+    energy (the message names the step and the error)."""
+
+
+def check_sim_dt(params: LanderParams, sim_dt: float, design=None, where: str = "sim_dt") -> None:
+    """ValueError unless the integrator step ``sim_dt`` [s] resolves the stiffest vibration of a
+    lander with ``params`` (``omega_max * sim_dt <= MAX_OMEGA_DT``, see
+    :func:`~vrd_gym.physics.model.stiffest_vibration`); the message names the step, the
+    stiffnesses and masses that set the vibration and the valid range of the step.
+    ``design``: the lander's synthesised drum (made here when None)."""
+    omega, stiffness = stiffest_vibration(params, design)
+    if omega * sim_dt <= MAX_OMEGA_DT:
+        return
+    dt_max = MAX_OMEGA_DT / omega if omega > 0.0 and math.isfinite(omega) else 0.0
+    parts = sorted(stiffness.items(), key=lambda kv: -kv[1])
+    named = ", ".join(f"{k} = {v:.6g}" if k != "spring" else
+                      f"the spring's steepest rate {v:.6g} N m/rad" for k, v in parts)
+    raise ValueError(
+        f"{where} = {sim_dt!r} s does not resolve this lander's stiffest vibration, "
+        f"omega = {omega:.6g} rad/s (period {2 * math.pi / omega * 1e3:.4g} ms) from {named} "
+        f"on leg_mass_kg = {params.leg_mass_kg!r} and leg_length_m = {params.leg_length_m!r}: "
+        f"the integrator needs omega * {where} <= {MAX_OMEGA_DT:g}, valid range of {where} "
+        f"(0, {dt_max:.6g}] s; or softer contacts, a heavier leg"
+    )
+
+
+def energy_balance_message(metrics: DropMetrics, sim_dt: float) -> str | None:
+    """The words of an :class:`EnergyBalanceWarning` for a landing whose energy balance is
+    beyond :data:`ENERGY_TOLERANCE` of its initial energy, else None."""
+    e0 = metrics.energy_initial
+    err = metrics.energy_balance_error
+    if err <= ENERGY_TOLERANCE * abs(e0):
+        return None
+    return (f"the energy balance of the landing is off by {err:.4g} J, {err / abs(e0):.4g} "
+            f"times its initial energy {e0:.4g} J (tolerance {ENERGY_TOLERANCE:g}): the step "
+            f"sim_dt = {sim_dt:g} s does not resolve it; its metrics are not to be trusted "
+            "(a smaller sim_dt does)")
+
+
+def _warn_energy(metrics: Sequence[DropMetrics], sim_dt: float) -> None:
+    for m in metrics:
+        msg = energy_balance_message(m, sim_dt)
+        if msg is not None:
+            warnings.warn(msg, EnergyBalanceWarning, stacklevel=3)
+            return
 
 
 class LanderBatch:
@@ -57,8 +142,7 @@ class LanderBatch:
     """
 
     def __init__(self, params: Sequence[LanderParams], sim_dt: float = DEFAULT_SIM_DT):
-        if not (isinstance(sim_dt, (int, float)) and math.isfinite(sim_dt) and 0 < sim_dt <= 1e-2):
-            raise ValueError(f"sim_dt = {sim_dt!r} is outside its valid range (0, 0.01] s")
+        self._check_step(sim_dt)
         if len(params) == 0:
             raise ValueError("params must hold at least one LanderParams")
         self.sim_dt = float(sim_dt)
@@ -82,6 +166,12 @@ class LanderBatch:
         self._touchdown_of = ParamsCache(self._touchdown)
         for i, p in enumerate(params):
             self.reset_one(i, p)
+
+    @staticmethod
+    def _check_step(sim_dt: float) -> None:
+        if isinstance(sim_dt, bool) or not (isinstance(sim_dt, (int, float, np.floating))
+                                            and math.isfinite(sim_dt) and 0 < sim_dt <= MAX_SIM_DT):
+            raise ValueError(f"sim_dt = {sim_dt!r} is outside its valid range (0, {MAX_SIM_DT:g}] s")
 
     @property
     def n(self) -> int:
@@ -108,6 +198,7 @@ class LanderBatch:
         """The parameter row, the touchdown state (exact, and as the integrator stores it), the
         fresh accumulators, the initial energy and the drum design of a lander with ``params``."""
         design = drum_design(params)
+        check_sim_dt(params, self.sim_dt, design)
         row = pack_params(params, self.tables.row_for(design))[None, :]
         s0 = initial_state(params)
         state = s0[None, :].copy()
@@ -180,9 +271,17 @@ class DropResult:
 
 
 def _steps(duration_s: float, sim_dt: float) -> int:
-    if not (math.isfinite(duration_s) and duration_s > 0):
+    if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float, np.floating)) \
+            or not (math.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f"duration_s = {duration_s!r} is outside its valid range (0, inf) s")
-    return max(1, int(round(duration_s / sim_dt)))
+    n = duration_s / sim_dt
+    if not n <= MAX_SUBSTEPS:
+        raise ValueError(
+            f"duration_s = {duration_s!r} s at sim_dt = {sim_dt!r} s is {n:.6g} substeps, above "
+            f"the most one simulation runs ({MAX_SUBSTEPS:.0e}); valid range of duration_s "
+            f"(0, {MAX_SUBSTEPS * sim_dt:.6g}] s at this sim_dt"
+        )
+    return max(1, int(round(n)))
 
 
 def simulate_drop(
@@ -197,20 +296,40 @@ def simulate_drop(
 
     ``ratchet=True`` engages the ratchet from touchdown on (the leg compresses but never
     returns). ``record_every`` substeps a sample of the time history is kept (``None``: metrics
-    only, one kernel call). Raises :class:`SimulationError` if the state goes non-finite.
+    only, one kernel call; at most :data:`MAX_RECORDED_SAMPLES` samples). Every argument is
+    checked before anything runs (the step against the lander, :func:`check_sim_dt`; the run
+    against :data:`MAX_SUBSTEPS`). Raises :class:`SimulationError` if the state goes
+    non-finite; warns (:class:`EnergyBalanceWarning`) if the energy balance is beyond
+    :data:`ENERGY_TOLERANCE`.
     """
     params = LanderParams() if params is None else params
-    batch = LanderBatch([params], sim_dt)
+    if not isinstance(params, LanderParams):
+        raise ValueError(f"params must be a LanderParams or None; got {params!r}")
+    LanderBatch._check_step(sim_dt)
     n_total = _steps(duration_s, sim_dt)
+    if record_every is not None:
+        if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) \
+                or record_every < 1:
+            raise ValueError(
+                f"record_every = {record_every!r} is outside its valid range [1, inf) (an "
+                "integer) or None")
+        record_every = int(record_every)
+        if n_total // record_every > MAX_RECORDED_SAMPLES:
+            raise ValueError(
+                f"duration_s = {duration_s!r} s at sim_dt = {sim_dt!r} s recorded every "
+                f"{record_every} substeps is {n_total // record_every} samples, above the most "
+                f"one simulation records ({MAX_RECORDED_SAMPLES}); valid range of duration_s "
+                f"(0, {MAX_RECORDED_SAMPLES * record_every * sim_dt:.6g}] s (or a larger "
+                "record_every)")
+    batch = LanderBatch([params], sim_dt)
     damping = np.array([params.effective_hinge_damping])
-    engaged = np.array([ratchet])
+    engaged = np.array([bool(ratchet)])
     if record_every is None:
         batch.step(damping, engaged, n_total)
         batch.check_finite()
-        return DropResult(params, batch.metrics(0))
-    if int(record_every) < 1:
-        raise ValueError(f"record_every = {record_every!r} is outside its valid range [1, inf)")
-    record_every = int(record_every)
+        result = DropResult(params, batch.metrics(0))
+        _warn_energy([result.metrics], sim_dt)
+        return result
     n_rec = n_total // record_every
     # each sample keeps the lander's rows; the history's columns are taken from them at the end
     states = np.empty((n_rec + 1, len(State)))
@@ -234,9 +353,11 @@ def simulate_drop(
     a = accs.T  # a[column]: that accumulator over the samples
     acceleration = a[Acc.ACC].copy()
     acceleration[0] = 0.0  # (no interval before the first sample)
+    metrics = batch.metrics(0)
+    _warn_energy([metrics], sim_dt)
     return DropResult(
         params,
-        batch.metrics(0),
+        metrics,
         time=params.touchdown_time_s + a[Acc.T],
         y=states[:, State.Y],
         vy=states[:, State.VY],
@@ -255,10 +376,15 @@ def simulate_batch(
     duration_s: float = DEFAULT_DURATION_S,
     ratchet: bool | Sequence[bool] = False,
 ) -> list[DropMetrics]:
-    """Simulate many passive landings in one batched kernel call; returns their metrics."""
+    """Simulate many passive landings in one batched kernel call; returns their metrics (warns,
+    :class:`EnergyBalanceWarning`, if one's energy balance is beyond :data:`ENERGY_TOLERANCE`)."""
+    LanderBatch._check_step(sim_dt)
+    n_total = _steps(duration_s, sim_dt)
     batch = LanderBatch(params, sim_dt)
     damping = np.array([p.effective_hinge_damping for p in params])
     engaged = np.broadcast_to(np.asarray(ratchet, dtype=bool), (len(params),)).copy()
-    batch.step(damping, engaged, _steps(duration_s, sim_dt))
+    batch.step(damping, engaged, n_total)
     batch.check_finite()
-    return batch.all_metrics()
+    metrics = batch.all_metrics()
+    _warn_energy(metrics, sim_dt)
+    return metrics

@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
+from gymnasium import logger, spaces
 
 from ..params import SPRING_MODELS, LanderParams, ParamsCache
 from ..physics import kernel as K
@@ -25,11 +25,16 @@ from ..physics import laws
 from ..physics.metrics import (
     BOOL_METRICS,
     METRIC_NAMES as _METRIC_NAMES,
-    metrics_from_acc,
 )
-from ..simulation import DEFAULT_SIM_DT, LanderBatch
+from ..simulation import (
+    DEFAULT_SIM_DT,
+    ENERGY_TOLERANCE,
+    MAX_SIM_DT,
+    LanderBatch,
+    check_sim_dt,
+)
 from . import _step as S
-from .domain import Domain, DomainSpec
+from .domain import Domain, DomainSpec, reset_options
 from .observation import PARAM_CHANNELS, ObservationLayout, lander_observation_layout
 
 __all__ = [
@@ -37,7 +42,13 @@ __all__ = [
     "DEFAULT_C_MIN",
     "DEFAULT_CTRL_DT",
     "DEFAULT_MAX_EPISODE_STEPS",
+    "FRICTION_LOCK_DEFLECTION",
+    "MAX_DAMPING_NMS_PER_RAD",
+    "MAX_SUBSTEPS_PER_STEP",
+    "NEVER",
     "EnvConfig",
+    "coerce_actions",
+    "reset_options",
 ]
 
 #: Control interval [s].
@@ -57,6 +68,24 @@ DEFAULT_SETTLE_ENERGY_FRACTION = 0.01
 DEFAULT_SETTLE_CLEARANCE = 0.01
 #: Reward weights (see the Rewards section of VRDLanderEnv).
 DEFAULT_WEIGHTS = {"w_peak": 1.0, "w_rebound": 1.0, "w_bottom": 1.0, "w_crash": 10.0}
+#: The highest commanded damping ``c_max`` may be [N m s/rad]: 50 times the default, 55 times
+#: what the damper alone needs to supply the whole foot force of the heaviest and fastest
+#: Table 5 landing at touchdown (0.18 N m s/rad, see VRDLanderEnv). ``c_min`` lies in [0, it).
+MAX_DAMPING_NMS_PER_RAD = 10.0
+#: The most physics substeps one control step may take (``ctrl_dt / sim_dt``).
+MAX_SUBSTEPS_PER_STEP = 100_000
+#: The value of an info entry that is undefined in the episode (DropMetrics' NaN): a time that
+#: never came (``inversion_time``, ``deceleration_time`` without an inversion point,
+#: ``bottom_out_time`` without a bottom-out) or a ratio whose denominator is zero or undefined
+#: (``theoretical_best`` without a deceleration space, ``eta_E_eff``, ``eps_peak_vs_theoretical``
+#: and ``eps_eta_vs_theoretical`` without a deceleration); the flags say which happened.
+NEVER = math.inf
+#: A landing is ``friction_locked`` when the ground has friction, the foot's load turned the leg
+#: harder than the spring's preload (peak ground force x s cos theta_0 > M_0), and the leg still
+#: turned less than this fraction of its full-stroke angle: the foot stuck and the leg could not
+#: compress (the wedge of docs/model.md §10: friction above the foot's sticking ratio, at most
+#: cot|theta_0|). No damping or ratchet command changes it.
+FRICTION_LOCK_DEFLECTION = 0.02
 
 #: Scales of the privileged parameter observations (observe_params=True), from the layout.
 PARAM_OBS_SCALES: tuple[tuple[str, float], ...] = tuple(
@@ -68,15 +97,18 @@ assert len(PARAM_OBS_SCALES) == S.N_PARAM_OBS
 METRIC_NAMES = _METRIC_NAMES
 #: The keys of an episode's info, in order: DropMetrics' and the env's own.
 INFO_KEYS: tuple[str, ...] = METRIC_NAMES + (
-    "rebound_over_stroke", "settled", "is_success", "episode_return",
+    "rebound_over_stroke", "settled", "is_success", "friction_locked", "episode_return",
 )
 _FLOAT_METRIC_COLS = np.array([k for k, name in enumerate(METRIC_NAMES) if name not in BOOL_METRICS])
 _BOOL_METRIC_COLS = np.array([k for k, name in enumerate(METRIC_NAMES) if name in BOOL_METRICS])
 _FLOAT_INFO = tuple(METRIC_NAMES[k] for k in _FLOAT_METRIC_COLS) + (
     "rebound_over_stroke", "episode_return",
 )
-_BOOL_INFO = tuple(METRIC_NAMES[k] for k in _BOOL_METRIC_COLS) + ("settled", "is_success")
+_BOOL_INFO = tuple(METRIC_NAMES[k] for k in _BOOL_METRIC_COLS) + (
+    "settled", "is_success", "friction_locked")
 _INFO_ROW = [(_FLOAT_INFO + _BOOL_INFO).index(key) for key in INFO_KEYS]  # key -> buffer row
+_ENERGY_ERROR_ROW = _FLOAT_INFO.index("energy_balance_error")
+_ENERGY_INITIAL_ROW = _FLOAT_INFO.index("energy_initial")
 _INFO_ORDER = tuple(k for key in INFO_KEYS for k in (key, f"_{key}"))  # _add_info's order
 # the compiled laws' Python forms (the same IEEE arithmetic, without a compiled call)
 _penalty = S.penalty.py_func
@@ -85,15 +117,57 @@ _kinetic_energy = laws.kinetic_energy.py_func
 
 def _number(name: str, value: Any, *, low: float = -math.inf, low_open: bool = False,
             high: float = math.inf) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{name} must be a number; got {value!r}")
+    lo = "(" if low_open else "["
+    hi = "inf)" if math.isinf(high) else f"{high:g}]"
+    valid = f"{lo}{low:g}, {hi}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number in {valid}; got {value!r}")
     x = float(value)
     ok = math.isfinite(x) and (x > low if low_open else x >= low) and x <= high
     if not ok:
-        lo = "(" if low_open else "["
-        hi = "inf)" if math.isinf(high) else f"{high:g}]"
-        raise ValueError(f"{name} = {value!r} is outside its valid range {lo}{low:g}, {hi}")
+        raise ValueError(f"{name} = {value!r} is outside its valid range {valid}")
     return x
+
+
+def _sensor_noise(value: Any, n: int) -> np.ndarray:
+    """``sensor_noise`` as a (1,) or (n,) float array of finite standard deviations >= 0."""
+    bad = ValueError(f"sensor_noise = {value!r} must be a standard deviation >= 0 (a number) or "
+                     f"{n} of them (one per observation channel 0-{n - 1})")
+    if isinstance(value, (str, bytes, bool, np.bool_, Mapping)) or value is None:
+        raise bad
+    try:
+        noise = np.asarray(value)
+    except (TypeError, ValueError):
+        raise bad from None
+    if noise.dtype.kind not in "iuf" or noise.ndim > 1:
+        raise bad
+    noise = noise.astype(np.float64)
+    if noise.shape not in ((), (n,)) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
+        raise bad
+    return noise
+
+
+def coerce_actions(actions: Any, shape: tuple[int, ...], name: str = "action") -> np.ndarray:
+    """``actions`` as a C-contiguous float64 array of exactly ``shape``, or ValueError naming
+    ``name``, the shape and dtype given and the expected ones: real numbers only (integers and
+    floats of any width; not bool, complex, strings or objects), no reshaping of another shape
+    (a (2, 3) batch is not three actions of 2). Values outside the action space are left to the
+    environment (it clips them, as documented); non-finite ones it refuses."""
+    want = f"shape {shape} of real numbers (the action space: Box(-1, 1, {shape[-1:]}, float32))"
+    try:
+        a = np.asarray(actions)
+    except (TypeError, ValueError):  # ragged nesting
+        raise ValueError(f"{name} must be an array of {want}; got {actions!r}") from None
+    if a.dtype.kind not in "iuf":
+        what = {"b": "bool", "c": "complex", "U": "strings", "S": "bytes", "O": "objects"}.get(
+            a.dtype.kind, str(a.dtype))
+        raise ValueError(f"{name} must be an array of {want}; got {what} (dtype {a.dtype}) of "
+                         f"shape {a.shape}")
+    if a.shape != shape:
+        raise ValueError(f"{name} must be an array of {want}; got shape {a.shape} "
+                         f"(dtype {a.dtype})")
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _spec(name: str, value: Any) -> Any:
@@ -103,12 +177,13 @@ def _spec(name: str, value: Any) -> Any:
     if isinstance(value, tuple):
         if len(value) != 2:
             raise ValueError(f"{name} = {value!r} must be a number or a (low, high) range")
-        lo = _number(f"{name}[0]", value[0], low=0.0)
-        hi = _number(f"{name}[1]", value[1], low=0.0)
+        lo = _number(f"{name}[0]", value[0], low=0.0, low_open=True)
+        hi = _number(f"{name}[1]", value[1], low=0.0, low_open=True)
         if lo > hi:
             raise ValueError(f"{name} = {value!r}: low must not exceed high")
         return (lo, hi)
-    return _number(name, value, low=0.0)
+    # (a drop: the reward is normalised by v^2 / (2 Y), zero without one)
+    return _number(name, value, low=0.0, low_open=True)
 
 
 def _same(value: Any, default: Any) -> bool:
@@ -166,7 +241,7 @@ class EnvConfig:
         self._arguments: dict[str, Any] = {
             name: value for name, value in locals().items() if name in _ARGUMENT_NAMES
         }
-        if action_mode not in S.ACTION_MODES:
+        if not isinstance(action_mode, str) or action_mode not in S.ACTION_MODES:
             raise ValueError(
                 f"action_mode = {action_mode!r} is not one of {', '.join(S.ACTION_MODES)}"
             )
@@ -175,7 +250,7 @@ class EnvConfig:
 
         overrides: dict[str, Any] = {}
         if spring is not None:
-            if spring not in SPRING_MODELS:
+            if not isinstance(spring, str) or spring not in SPRING_MODELS:
                 raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
             overrides["spring_model"] = spring
         if damped is not None:
@@ -193,42 +268,58 @@ class EnvConfig:
         self.domain = Domain(domain, params, overrides, where="domain")
 
         self.c_min = _number("c_min", c_min, low=0.0)
-        self.c_max = _number("c_max", c_max, low=self.c_min, low_open=True)
-        self.sim_dt = _number("sim_dt", sim_dt, low=0.0, low_open=True, high=1e-2)
+        if self.c_min >= MAX_DAMPING_NMS_PER_RAD:
+            raise ValueError(f"c_min = {c_min!r} is outside its valid range "
+                             f"[0, {MAX_DAMPING_NMS_PER_RAD:g}) N m s/rad")
+        self.c_max = _number("c_max", c_max, low=self.c_min, low_open=True,
+                             high=MAX_DAMPING_NMS_PER_RAD)
+        self.sim_dt = _number("sim_dt", sim_dt, low=0.0, low_open=True, high=MAX_SIM_DT)
         self.ctrl_dt = _number("ctrl_dt", ctrl_dt, low=0.0, low_open=True, high=1.0)
         n_sub = round(self.ctrl_dt / self.sim_dt)
+        if n_sub > MAX_SUBSTEPS_PER_STEP:
+            raise ValueError(
+                f"ctrl_dt = {ctrl_dt!r} s at sim_dt = {sim_dt!r} s is {n_sub:.6g} substeps per "
+                f"control step, above the {MAX_SUBSTEPS_PER_STEP} a step may take; valid range "
+                f"of sim_dt [{self.ctrl_dt / MAX_SUBSTEPS_PER_STEP:.6g}, {MAX_SIM_DT:g}] s at "
+                "this ctrl_dt"
+            )
         if n_sub < 1 or abs(n_sub * self.sim_dt - self.ctrl_dt) > 1e-9 * self.ctrl_dt:
             raise ValueError(
                 f"ctrl_dt = {ctrl_dt!r} must be a whole multiple (at least 1) of "
                 f"sim_dt = {sim_dt!r}"
             )
         self.n_substeps = int(n_sub)
+        # the step must resolve every lander the domain can give (its fixed parameters and
+        # each end of its ranges; a reset to other parameters is checked when it comes)
+        for where, p in self.domain.corners():
+            try:
+                check_sim_dt(p, self.sim_dt)
+            except ValueError as exc:
+                raise ValueError(f"{exc} ({where})" if where else str(exc)) from None
+        # (a weight is a penalty: negative ones would reward crashes and bottoming out)
         self.weights = {
-            "w_peak": _number("w_peak", w_peak),
-            "w_rebound": _number("w_rebound", w_rebound),
-            "w_bottom": _number("w_bottom", w_bottom),
-            "w_crash": _number("w_crash", w_crash),
+            "w_peak": _number("w_peak", w_peak, low=0.0),
+            "w_rebound": _number("w_rebound", w_rebound, low=0.0),
+            "w_bottom": _number("w_bottom", w_bottom, low=0.0),
+            "w_crash": _number("w_crash", w_crash, low=0.0),
         }
         if not isinstance(observe_params, (bool, np.bool_)):
             raise ValueError(f"observe_params must be True or False; got {observe_params!r}")
         self.observe_params = bool(observe_params)
         layout = lander_observation_layout(self.c_max, self.observe_params)
         self.observation_layout: ObservationLayout = layout
-        noise = np.asarray(sensor_noise, dtype=np.float64)
+        noise = _sensor_noise(sensor_noise, S.N_BASE_OBS)
         if noise.ndim == 0:  # the continuous sensors
             noise = np.array([float(noise) if ch.sensor else 0.0
                               for ch in layout.channels[: S.N_BASE_OBS]])
-        if noise.shape != (S.N_BASE_OBS,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
-            raise ValueError(
-                f"sensor_noise = {sensor_noise!r} must be a standard deviation >= 0 or "
-                f"{S.N_BASE_OBS} of them (one per sensor channel)"
-            )
         self.sensor_noise: np.ndarray | None = noise if np.any(noise > 0) else None
         self.settle_time = _number("settle_time", settle_time, low=0.0)
         self.settle_energy_fraction = _number(
-            "settle_energy_fraction", settle_energy_fraction, low=0.0
+            "settle_energy_fraction", settle_energy_fraction, low=0.0, high=1.0
         )
-        self.settle_clearance = _number("settle_clearance", settle_clearance)
+        # (below the undeformed ground a foot is always pressed in: a negative clearance would
+        # ask for a foot that never rests)
+        self.settle_clearance = _number("settle_clearance", settle_clearance, low=0.0)
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, (bool, np.bool_)) or not isinstance(
                 max_episode_steps, (int, np.integer)
@@ -245,6 +336,7 @@ class EnvConfig:
         self.obs_low = layout.low
         self.obs_high = layout.high
         self._row_of = ParamsCache(self._compute_row)  # a repeated parameter set: one copy
+        self._warned_energy = False
 
     # -------------------------------------------------------------- the arguments --
     @property
@@ -351,10 +443,16 @@ class EnvConfig:
         """Every metric of lander ``i``'s episode (DropMetrics' names) plus the env's own.
 
         The env's own keys: ``rebound_over_stroke`` (the rebound term of the return),
-        ``settled``, ``is_success`` (neither bottomed out nor crashed) and ``episode_return``
-        (minus the weighted metrics: what the rewards of the episode add up to).
+        ``settled``, ``is_success`` (neither bottomed out nor crashed), ``friction_locked``
+        (:data:`FRICTION_LOCK_DEFLECTION`) and ``episode_return`` (minus the weighted metrics:
+        what the rewards of the episode add up to). A metric that is undefined in the episode
+        (NaN in DropMetrics) is :data:`NEVER` (inf): the info never holds NaN. Computed by the
+        vector environment's compiled pass on lander ``i`` alone, so the single and the vector
+        environment give the same numbers.
         """
-        return self._episode_info(batch, f, i, float(self._energies(batch, f, [i])[0]))
+        floats, flags = self._info_buffers(batch, f, np.array([i], dtype=np.intp))
+        rows = [float(x) for x in floats[:, i]] + [bool(x) for x in flags[:, i]]
+        return {key: rows[r] for key, r in zip(INFO_KEYS, _INFO_ROW)}
 
     def vector_episode_infos(
         self, batch: LanderBatch, f: np.ndarray, indices: np.ndarray
@@ -365,39 +463,38 @@ class EnvConfig:
         lander and key (the keys of one dtype share one buffer)."""
         n = batch.n
         idx = np.asarray(indices, dtype=np.intp)
-        floats = np.zeros((len(_FLOAT_INFO), n))
-        flags = np.zeros((len(_BOOL_INFO), n), dtype=np.bool_)
-        S.episode_infos(idx, batch.state, batch.acc, batch.param_rows, batch.tables.array,
-                        batch.damping, batch.sim_dt, f, batch.state0, batch.drop_constants,
-                        batch.energy0, _FLOAT_METRIC_COLS, _BOOL_METRIC_COLS, floats, flags)
+        floats, flags = self._info_buffers(batch, f, idx)
         masks = np.zeros((len(INFO_KEYS), n), dtype=np.bool_)
         masks[:, idx] = True
         rows = list(floats) + list(flags)  # in _FLOAT_INFO + _BOOL_INFO order
         values = [rows[r] for r in _INFO_ROW]
         return dict(zip(_INFO_ORDER, [x for pair in zip(values, list(masks)) for x in pair]))
 
-    @staticmethod
-    def _energies(batch: LanderBatch, f: np.ndarray, indices: Sequence[int]) -> np.ndarray:
-        """Energy now (kinetic + potential + elastic) of landers ``indices``, one kernel call."""
-        idx = np.asarray(indices, dtype=np.intp)
-        batch.damping[idx] = f[idx, S.EnvRow.CPASSIVE] + f[idx, S.EnvRow.C_NOW]
-        energy = np.zeros((idx.size, len(K.Energy)))
-        K.energy_batch(batch.state[idx], batch.param_rows[idx], batch.tables.array,
-                       batch.damping[idx], batch.sim_dt, energy)
-        return energy.sum(axis=1)
-
-    def _episode_info(self, batch: LanderBatch, f: np.ndarray, i: int,
-                      energy_now: float) -> dict[str, Any]:
-        row = f[i]
-        m = metrics_from_acc(batch.params[i], batch.acc[i], batch.state0[i],
-                             float(batch.energy0[i]), energy_now)
-        info: dict[str, Any] = {name: getattr(m, name) for name in METRIC_NAMES}
-        p = batch.params[i]
-        info["rebound_over_stroke"] = m.rebound_height / p.available_stroke_m
-        info["settled"] = bool(row[S.EnvRow.SETTLED])
-        info["is_success"] = not (m.bottomed_out or m.crashed)
-        info["episode_return"] = -self.weighted_metrics(info)
-        return info
+    def _info_buffers(self, batch: LanderBatch, f: np.ndarray,
+                      idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The float and flag rows of the infos of landers ``idx`` (columns of the batch)."""
+        n = batch.n
+        floats = np.zeros((len(_FLOAT_INFO), n))
+        flags = np.zeros((len(_BOOL_INFO), n), dtype=np.bool_)
+        S.episode_infos(idx, batch.state, batch.acc, batch.param_rows, batch.tables.array,
+                        batch.damping, batch.sim_dt, f, batch.state0, batch.drop_constants,
+                        batch.energy0, _FLOAT_METRIC_COLS, _BOOL_METRIC_COLS, NEVER,
+                        FRICTION_LOCK_DEFLECTION, floats, flags)
+        if not self._warned_energy:
+            err = floats[_ENERGY_ERROR_ROW, idx]
+            bad = np.flatnonzero(~(err <= ENERGY_TOLERANCE * np.abs(
+                floats[_ENERGY_INITIAL_ROW, idx])))
+            if bad.size:
+                self._warned_energy = True
+                i = int(idx[bad[0]])
+                logger.warn(
+                    f"the energy balance of an episode is off by {err[bad[0]]:.4g} J, beyond "
+                    f"{ENERGY_TOLERANCE:g} of its initial energy "
+                    f"{floats[_ENERGY_INITIAL_ROW, i]:.4g} J: the step sim_dt = "
+                    f"{self.sim_dt:g} s does not resolve it (parameters "
+                    f"{batch.params[i].to_dict()}); its metrics are not to be trusted "
+                    "(warned once per configuration)")
+        return floats, flags
 
     def weighted_metrics(self, info: Mapping[str, Any]) -> float:
         """w_peak peak_over_best + w_rebound rebound / stroke + w_bottom bottomed_out

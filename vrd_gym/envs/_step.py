@@ -46,6 +46,7 @@ __all__ = [
     "OBS_BOUND",
     "EnvRow",
     "episode_infos",
+    "friction_locked",
     "penalty",
     "reset_obs",
     "step_batch",
@@ -349,13 +350,24 @@ def reset_obs(state, acc, f, index, obs):
                f, index)
 
 
+@nb.njit(**INLINE)
+def friction_locked(mu, peak_fn, s, th0, m0, phi_max, phi_end, fraction):
+    """The landing was locked by friction: the ground has friction (``mu``), the foot's peak
+    load ``peak_fn`` [N] turned the leg (of length ``s`` [m], rest angle ``th0`` [rad]) harder
+    than the spring's preload ``m0`` [N m], and the leg still turned less than ``fraction`` of
+    its full-stroke angle ``phi_end`` [rad] (``max deflection`` ``phi_max``)."""
+    return (mu > 0.0) & (peak_fn * s * math.cos(th0) > m0) & (phi_max < fraction * phi_end)
+
+
 @_cached
 def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, constants, energy0,
-                  float_cols, bool_cols, floats, flags):
+                  float_cols, bool_cols, never, lock_fraction, floats, flags):
     """The episode infos of the landers ``ended``: column ``i`` of ``floats`` gets lander
     ``i``'s float metrics (``float_cols`` of DropMetrics, then rebound over stroke and the
-    episode's return), of ``flags`` its flags (``bool_cols``, then settled and success).
-    The same arithmetic as ``EnvConfig.episode_info`` of one lander."""
+    episode's return; a metric DropMetrics leaves NaN, undefined in the episode, is ``never``),
+    of ``flags`` its flags (``bool_cols``, then settled, success and friction-locked, see
+    :func:`friction_locked` with ``lock_fraction``). The single environment's info is this
+    function's too (``EnvConfig.episode_info``), so the two are the same numbers."""
     m = np.empty(M.N_METRICS)
     n_float = float_cols.size
     n_bool = bool_cols.size
@@ -366,7 +378,8 @@ def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, con
         M.metrics_row(acc[i], state0[i, State.Y], constants[i], energy0[i],
                       kinetic + potential + elastic, m)
         for c in range(n_float):
-            floats[c, i] = m[float_cols[c]]
+            x = m[float_cols[c]]
+            floats[c, i] = x if x == x else never
         for c in range(n_bool):
             flags[c, i] = m[bool_cols[c]] != 0.0
         bottomed = m[M.Metric.bottomed_out] != 0.0
@@ -381,6 +394,9 @@ def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, con
         )
         flags[n_bool, i] = f[i, EnvRow.SETTLED] != 0.0
         flags[n_bool + 1, i] = not (bottomed or crashed)
+        flags[n_bool + 2, i] = friction_locked(
+            params[i, K.Par.MU], m[M.Metric.peak_ground_force], f[i, EnvRow.S], f[i, EnvRow.TH0],
+            params[i, K.Par.M0], m[M.Metric.max_deflection], f[i, EnvRow.PHI_END], lock_fraction)
 
 
 def step_batch(

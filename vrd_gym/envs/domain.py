@@ -24,7 +24,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from ..params import GRAVITY_PRESETS, LanderParams, resolve_gravity
+from ..params import GRAVITY_PRESETS, MAX_TOUCHDOWN_SPEED_M_S, LanderParams, resolve_gravity
 
 __all__ = [
     "BODIES",
@@ -32,6 +32,7 @@ __all__ = [
     "TABLE5_RANGES",
     "Domain",
     "DomainSpec",
+    "reset_options",
 ]
 
 #: The paper's Table 5: ranges of the parameters varied in its sensitivity study.
@@ -130,6 +131,20 @@ def _convert(name: str, value: Any, where: str) -> Any:
     return float(value)
 
 
+def reset_options(options: Any) -> dict[str, Any]:
+    """``reset(options=...)`` as a plain dict (None: empty), or ValueError naming ``options``."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options must be a mapping (a dict of LanderParams fields and "
+                         f"'params') or None; got {type(options).__name__} {options!r}")
+    bad = [k for k in options if not isinstance(k, str)]
+    if bad:
+        raise ValueError(f"options keys must be names (strings); got {bad[0]!r}")
+    return dict(options)
+
+
+
 def _parse(spec: Mapping[str, Any], where: str) -> dict[str, _Entry]:
     if not isinstance(spec, Mapping):
         raise ValueError(f"{where} must be a mapping of LanderParams fields; got {spec!r}")
@@ -146,6 +161,22 @@ def _parse(spec: Mapping[str, Any], where: str) -> dict[str, _Entry]:
             )
     entries = {name: _Entry(name, spec[name], where) for name in _FIELD_ORDER if name in spec}
     return entries
+
+
+def _require_drop(p: LanderParams, where: str) -> None:
+    """ValueError unless ``p`` is a drop: the environments' reward is normalised by the best
+    possible deceleration v^2 / (2 Y), zero for a set-down at rest."""
+    if not p.touchdown_speed_m_s > 0.0:
+        if p.touchdown_velocity_m_s is not None:
+            name, high = "touchdown_velocity_m_s", f"{MAX_TOUCHDOWN_SPEED_M_S:g}]"
+        else:
+            name = "drop_height_m"
+            high = f"{MAX_TOUCHDOWN_SPEED_M_S**2 / (2.0 * p.gravity_m_s2):.6g}]"
+        raise ValueError(
+            f"{where}: {name} = {getattr(p, name)!r} gives no drop (touchdown speed 0); the "
+            f"environment's reward is normalised by the drop's best possible deceleration "
+            f"v^2/(2 Y), which needs one: valid range of {name} (0, {high}"
+        )
 
 
 class Domain:
@@ -192,20 +223,30 @@ class Domain:
     def _check(self, where: str) -> None:
         fixed = {n: e.value for n, e in self.entries.items() if e.kind == "fixed"}
         self._fixed_base = self._make(self.base, fixed, where)
+        self._corners: list[tuple[str, LanderParams]] = [("", self._fixed_base)]
         for name, entry in self.entries.items():
             if entry.kind == "fixed":
                 continue
             for value in entry.extremes():
-                self._make(self._fixed_base, {name: value}, f"{where}[{name!r}]")
+                label = f"{where}[{name!r}] = {value!r}"
+                self._corners.append((label, self._make(self._fixed_base, {name: value},
+                                                        f"{where}[{name!r}]")))
+
+    def corners(self) -> list[tuple[str, LanderParams]]:
+        """The parameters checked when the domain was built: ``("", fixed parameters)`` and,
+        for each drawn parameter, its extreme values on the fixed ones (labelled)."""
+        return list(self._corners)
 
     @staticmethod
     def _make(base: LanderParams, changes: dict[str, Any], where: str) -> LanderParams:
         if "drop_height_m" in changes and "touchdown_velocity_m_s" not in changes:
             changes = {**changes, "touchdown_velocity_m_s": None}
         try:
-            return base.replace(**changes)
+            p = base.replace(**changes)
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
+        _require_drop(p, where)
+        return p
 
     @property
     def random_parameters(self) -> tuple[str, ...]:
@@ -232,14 +273,15 @@ class Domain:
             if entry.kind != "fixed":
                 changes[name] = entry.draw(rng)
         base = self._fixed_base
-        if options:
-            opts = dict(options)
+        opts = reset_options(options)
+        if opts:
             given = opts.pop("params", None)
             if given is not None:
                 if not isinstance(given, LanderParams):
                     raise ValueError(
                         f"options['params'] must be a LanderParams; got {type(given).__name__}"
                     )
+                _require_drop(given, "options['params']")
                 base = given
                 changes = {}
             if opts:

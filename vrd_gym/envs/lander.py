@@ -23,6 +23,7 @@ from ._config import (
     DEFAULT_SETTLE_TIME,
     DEFAULT_WEIGHTS,
     EnvConfig,
+    coerce_actions,
 )
 from .domain import DomainSpec
 from .observation import ObservationLayout
@@ -77,8 +78,11 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
 
     **Actions outside the space** are clipped to it, as in Gymnasium's continuous control
     environments (`LunarLander` with `continuous=True`, `MountainCarContinuous`): a damping
-    command beyond +-1 acts as +-1, any positive ratchet command engages the ratchet. A
-    non-finite action raises `ValueError`; so does one that is not two numbers.
+    command beyond +-1 acts as +-1, any positive ratchet command engages the ratchet. The
+    action may be any array (or sequence) of shape `(2,)` of real numbers, of any float or
+    integer dtype, a strided view included; one of another shape (it is never reshaped), of
+    bool, complex, string or object dtype, or non-finite, raises `ValueError` naming `action`,
+    what was given and what is expected.
 
     **Default damping range.** `c_min = 0` (damper open). `c_max = 0.2 N m s/rad` is the damping
     with which the damper alone could supply, at the instant of touchdown, the whole foot force
@@ -178,8 +182,27 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
        passive lander's full rebound flight on Earth and its secondary impact.
 
     The `info` of the last step of an episode (terminated or truncated) holds every field of
-    `DropMetrics` under its own name, plus `rebound_over_stroke`, `settled`, `is_success` (neither
-    bottomed out nor crashed) and `episode_return`. Other steps return an empty `info`.
+    `DropMetrics` under its own name (floats, and bools for its flags), plus the environment's
+    own keys; other steps return an empty `info`. The info never holds NaN: a metric that is
+    undefined in the episode (NaN in `DropMetrics`) is `inf` (`vrd_gym.envs._config.NEVER`):
+
+    | Key | Meaning | `inf` when |
+    |-----|---------|------------|
+    | `inversion_time`, `deceleration_time` | the inversion point, from release / touchdown [s] | the chassis never stopped moving down (`inverted` False) |
+    | `bottom_out_time` | the first bottom-out, since touchdown [s] | it never bottomed out (`bottomed_out` False) |
+    | `theoretical_best` | Eq 30, `v^2 / (2 Y_d)` [m/s^2] | no deceleration space (`Y_d <= 0`) |
+    | `eta_E_eff`, `eps_peak_vs_theoretical`, `eps_eta_vs_theoretical` | Eqs 4 and 34 | no deceleration in the stroke, or no `theoretical_best` |
+    | every other `DropMetrics` field | as documented there (SI units) | never |
+    | `rebound_over_stroke` | `rebound_height / available_stroke`: the rebound term of the return | never |
+    | `settled` | the episode ended settled (see above) | (a bool) |
+    | `is_success` | neither bottomed out nor crashed | (a bool) |
+    | `friction_locked` | the foot stuck by friction and the leg could not compress: ground friction above the foot's sticking ratio (at most `cot(abs(theta_0))`, docs/model.md §10); the leg turned less than 2 % of its stroke although the foot's load beat the spring's preload. No command of the damper or the ratchet changes such a landing | (a bool) |
+    | `episode_return` | minus the weighted metrics: what the episode's rewards add up to | never |
+
+    An episode whose energy balance is off by more than `vrd_gym.simulation.ENERGY_TOLERANCE`
+    (1 %) of its initial energy logs a warning (once per configuration); `sim_dt` is checked
+    up front against the stiffest vibration of every lander the domain gives
+    (`vrd_gym.simulation.check_sim_dt`), so that this does not happen at the default step.
     The environment truncates itself at its own `max_episode_steps` so that this `info` is
     there; when overriding the time limit, pass `max_episode_steps` as an environment argument
     (`gymnasium.make("vrd_gym/VRDLander-v0", max_episode_steps=M)` sets the wrapper's limit only:
@@ -206,21 +229,22 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     | `spring`                 | str or None              | `None` (`"vrd"`)    | one of `vrd_gym.SPRING_MODELS` |
     | `damped`                 | bool or None             | `None` (True)       | the passive hinge damping of Table 2 is present |
     | `domain`                 | str or mapping           | `"nominal"`         | see Starting State |
-    | `drop_height`            | float, (low, high), None | `None` (0.5 m)      | foot height at release [m] |
-    | `touchdown_velocity`     | float, (low, high), None | `None`              | touchdown speed [m/s], instead of `drop_height` |
+    | `drop_height`            | float, (low, high), None | `None` (0.5 m)      | foot height at release [m], above 0 |
+    | `touchdown_velocity`     | float, (low, high), None | `None`              | touchdown speed [m/s], instead of `drop_height`; (0, 100] |
     | `params`                 | LanderParams or None     | `None` (Table 2)    | the parameters the domain starts from |
-    | `c_min`, `c_max`         | float                    | 0.0, 0.2            | commanded damping range [N m s/rad] |
+    | `c_min`, `c_max`         | float                    | 0.0, 0.2            | commanded damping range [N m s/rad], `0 <= c_min < c_max <= 10` |
     | `ctrl_dt`                | float                    | 1e-3                | control interval [s] |
-    | `sim_dt`                 | float                    | 5e-5                | physics step [s]; `ctrl_dt` must be a multiple |
-    | `w_peak`, `w_rebound`, `w_bottom`, `w_crash` | float | 1, 1, 1, 10      | reward weights |
+    | `sim_dt`                 | float                    | 5e-5                | physics step [s], (0, 0.01]; `ctrl_dt` must be a multiple (at most 100 000 substeps) and the step must resolve the lander (`vrd_gym.simulation.check_sim_dt`) |
+    | `w_peak`, `w_rebound`, `w_bottom`, `w_crash` | float | 1, 1, 1, 10      | reward weights, >= 0 (penalties) |
     | `observe_params`         | bool                     | `False`             | append the privileged parameters |
-    | `sensor_noise`           | float or 9 floats        | 0.0                 | noise standard deviation (normalised units) |
+    | `sensor_noise`           | float or 9 floats        | 0.0                 | noise standard deviation (normalised units), >= 0 |
     | `settle_time`            | float                    | 0.1                 | [s], see Episode End |
-    | `settle_energy_fraction` | float                    | 0.01                | see Episode End |
-    | `settle_clearance`       | float                    | 0.01                | [m], see Episode End |
+    | `settle_energy_fraction` | float                    | 0.01                | in [0, 1], see Episode End |
+    | `settle_clearance`       | float                    | 0.01                | [m], >= 0, see Episode End |
     | `max_episode_steps`      | int or None              | 1500                | the environment's own step limit (None: none) |
 
-    Invalid arguments raise `ValueError` naming the argument. The settings can be given as one
+    Invalid arguments raise `ValueError` naming the argument, its value and its valid range
+    (`reset(options=...)` likewise: a mapping, or None). The settings can be given as one
     object instead, `VRDLanderEnv(config=EnvConfig(domain="table5"))` (the same arguments,
     validated once; `vrd_gym.envs.EnvConfig`), but not both ways at once. The channels of the
     observation by name, with their scales, are `env.unwrapped.observation_layout`
@@ -338,8 +362,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict]:
         if type(action) is not np.ndarray or action.shape != (2,) or (
             action.dtype not in _FLOAT_ACTIONS
-        ):
-            action = self._coerce_action(action)
+        ) or not action.flags.c_contiguous:
+            action = coerce_actions(action, (2,), "action")
         obs = np.empty(self._obs_dim, np.float32)
         reward = S.step_one(self._state, self._acc, self._prow, self._tables, self._f, action, obs)
         row = self._row
@@ -404,15 +428,6 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         self._done = True
         return self.episode_info()
-
-    def _coerce_action(self, action: Any) -> np.ndarray:
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be two numbers; got {action!r}") from None
-        if a.size != 2:
-            raise ValueError(f"action must have shape (2,); got shape {a.shape}")
-        return np.ascontiguousarray(a.reshape(2))
 
     def _raise_status(self) -> None:
         if self._row[S.EnvRow.STATUS] == 2.0:

@@ -26,6 +26,8 @@ from ._config import (
     DEFAULT_SETTLE_TIME,
     DEFAULT_WEIGHTS,
     EnvConfig,
+    coerce_actions,
+    reset_options,
 )
 from .domain import DomainSpec
 from .observation import ObservationLayout
@@ -206,7 +208,7 @@ class VRDLanderVectorEnv(VectorEnv):
                     f"seed must be an int, None or {n} seeds (one per sub-environment); "
                     f"got {len(seeds)}"
                 )
-        options = dict(options) if options else {}
+        options = reset_options(options)
         per_env = self._per_env_params(options)
         mask = options.pop("reset_mask", None)
         if mask is None:
@@ -390,13 +392,7 @@ class VRDLanderVectorEnv(VectorEnv):
         return list(given)
 
     def _coerce_actions(self, actions: Any) -> np.ndarray:
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"actions must be numbers of shape ({self.num_envs}, 2)") from None
-        if a.size != 2 * self.num_envs:
-            raise ValueError(f"actions must have shape ({self.num_envs}, 2); got {a.shape}")
-        return np.ascontiguousarray(a.reshape(self.num_envs, 2))
+        return coerce_actions(actions, (self.num_envs, 2), "actions")
 
     def _frame(self, i: int) -> np.ndarray:
         assert self._renderer is not None

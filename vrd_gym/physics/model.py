@@ -25,6 +25,7 @@ __all__ = [
     "pack",
     "pack_params",
     "spring_torque_parameters",
+    "stiffest_vibration",
 ]
 
 
@@ -214,3 +215,52 @@ def drum_design(params: LanderParams) -> VRDDesign | None:
 def pack(params: LanderParams, tables: TableSet) -> np.ndarray:
     """The parameter row for ``params``, registering its drum in ``tables`` when it has one."""
     return pack_params(params, tables.row_for(drum_design(params)))
+
+
+# the leg angles at which the stiffest vibration is sought: |cos theta| from 0 to 1 (every angle
+# the leg can take; the largest frequency is near the horizontal leg, cos theta = 1)
+_COS_GRID = np.linspace(0.0, 1.0, 17)
+
+
+def stiffest_vibration(params: LanderParams, design: VRDDesign | None = None
+                       ) -> tuple[float, dict[str, float]]:
+    """The angular frequency of the lander's stiffest vibration [rad/s], and the stiffnesses
+    that set it by name (the ``LanderParams`` field, or ``"spring"`` for the torque law's
+    steepest rate), what an explicit integrator step must resolve.
+
+    The largest eigenvalue of ``M(theta)^-1 K(theta)`` over every leg angle: ``M`` the mass
+    matrix of the equations of motion (docs/model.md §5), ``K`` the Hessian of the contacts'
+    and the spring's potentials, all acting at once: the ground spring on the foot's height
+    (gradient ``(1, s cos theta)``), the end stop and the spring's steepest rate on varphi
+    (``k`` plus ``(2/pi) M_0 f`` of the preload's arctan at 0, and the drum's steepest slope).
+    The damping is integrated implicitly and the friction in closed form, so neither limits the
+    step. ``design``: the synthesised drum of a ``vrd`` leg (synthesised here when None).
+    """
+    m0, k, drum = spring_torque_parameters(params)
+    if params.spring_model == "vrd" and design is not None:
+        drum = design
+    spring_rate = abs(k) + (2.0 / math.pi) * abs(m0) * params.preload_sharpness_per_rad
+    if params.spring_model == "vrd" and drum is not None:
+        spring_rate = (2.0 / math.pi) * abs(m0) * params.preload_sharpness_per_rad \
+            + drum.max_torque_rate_Nm_per_rad
+    stiffness = {
+        "ground_stiffness_N_per_m": params.ground_stiffness_N_per_m,
+        "end_stop_stiffness_Nm_per_rad": params.end_stop_stiffness_Nm_per_rad,
+        "spring": spring_rate,
+    }
+    ml, a, s = params.leg_mass_kg, params.leg_com_distance_m, params.leg_length_m
+    j = ml * a * a + params.leg_inertia_about_com_kgm2
+    mt = params.total_mass_per_leg_kg
+    c = _COS_GRID
+    kg = stiffness["ground_stiffness_N_per_m"]
+    k11 = kg
+    k12 = kg * s * c
+    k22 = kg * s * s * c * c + stiffness["end_stop_stiffness_Nm_per_rad"] + spring_rate
+    m12 = ml * a * c
+    det_m = mt * j - m12 * m12
+    trace = k11 * j + k22 * mt - 2.0 * k12 * m12
+    det_k = k11 * k22 - k12 * k12
+    with np.errstate(over="ignore", invalid="ignore"):
+        lam = (trace + np.sqrt(np.maximum(trace * trace - 4.0 * det_m * det_k, 0.0))) \
+            / (2.0 * det_m)
+    return float(math.sqrt(np.max(lam))), stiffness

@@ -14,17 +14,35 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..params import LanderParams
 
-__all__ = ["VRDDesign", "synthesize", "SYNTHESIS_STEP_RAD", "TABLE_POINTS"]
+__all__ = [
+    "MAX_SYNTHESIS_STEPS",
+    "MIN_SYNTHESIS_STEPS",
+    "SYNTHESIS_STEP_RAD",
+    "TABLE_POINTS",
+    "VRDDesign",
+    "synthesize",
+]
 
 #: delta alpha of Eq 13 [rad].
 SYNTHESIS_STEP_RAD = 6.28e-4
+#: The drum's rotation over the stroke (Delta alpha, Eq 14) in synthesis steps: at least this
+#: many (a profile of fewer nodes has no second difference, Eq 17) ...
+MIN_SYNTHESIS_STEPS = 2
+#: ... and at most this many (200 000 steps: 20 turns of the drum; the profile's arrays stay
+#: below a few tens of MB).
+MAX_SYNTHESIS_STEPS = 200_000
+
+#: The parameters the drum depends on (named by a synthesis error).
+_DRUM_FIELDS = ("spring_max_force_N", "spring_stiffness_N_per_m", "leg_pulley_radius_m",
+                "spring_pulley_radius_m", "drum_centre_distance_m", "design_foot_force_N",
+                "leg_length_m", "end_angle_deg", "u_deg", "stroke_m")
 #: Nodes of the uniform leg-deflection table the dynamics interpolate the drum torque on.
 TABLE_POINTS = 1025
 
@@ -84,6 +102,12 @@ class VRDDesign:
         rot = np.array([[c, -s], [s, c]])
         return self.profile @ rot.T
 
+    @cached_property
+    def max_torque_rate_Nm_per_rad(self) -> float:
+        """The steepest slope of the drum torque over the stroke, |dM/dvarphi| [N m/rad]."""
+        return float(np.max(np.abs(np.diff(self.torque_Nm))) / (self.phi_grid[1]
+                                                               - self.phi_grid[0]))
+
     def torque_at(self, phi: np.ndarray | float) -> np.ndarray:
         """Drum torque at the leg for a deflection from touchdown (linear interpolation)."""
         return np.interp(phi, self.phi_grid, self.torque_Nm)
@@ -98,7 +122,12 @@ def synthesize(params: LanderParams, *, rtol: float = 1e-11, atol: float = 1e-13
     """Synthesise the drum for ``params`` (cached on the parameters that matter).
 
     Raises ValueError naming ``spring_max_force_N`` when the spring cannot store the stroke's
-    energy ``F_c Y_d`` (the preload of Eq 9 would be negative).
+    energy ``F_c Y_d`` (the preload of Eq 9 would be negative), naming
+    ``spring_pulley_radius_m`` and its valid range when the drum would turn by fewer than
+    :data:`MIN_SYNTHESIS_STEPS` or more than :data:`MAX_SYNTHESIS_STEPS` synthesis steps over
+    the stroke (with ``u = r_1 alpha``, Eqs 8 and 11 do not depend on ``r_1``: the rotation is
+    ``Delta alpha = u_stroke / r_1``), and naming the drum's parameters when the synthesis
+    overflows floating point. The check comes before any array of the profile is made.
     """
     key = (
         params.spring_max_force_N,
@@ -113,7 +142,12 @@ def synthesize(params: LanderParams, *, rtol: float = 1e-11, atol: float = 1e-13
         rtol,
         atol,
     )
-    return _synthesize_cached(*key)
+    try:
+        return _synthesize_cached(*key)
+    except (OverflowError, FloatingPointError, ZeroDivisionError):
+        given = ", ".join(f"{name} = {getattr(params, name)!r}" for name in _DRUM_FIELDS)
+        raise ValueError(f"the drum synthesis overflows floating point for {given}; the drum "
+                         "needs parameters of a physical scale") from None
 
 
 @lru_cache(maxsize=64)
@@ -134,6 +168,8 @@ def _synthesize_cached(
     target = f_c * y_d
     # The spring stores (F_max^2 - F_1p^2)/(2k) between preload and F_max; it must hold F_c Y_d.
     f1p_sq = f_max**2 - 2.0 * k * target
+    if not (math.isfinite(f1p_sq) and math.isfinite(target) and d_beta > 0.0):
+        raise OverflowError
     if f1p_sq < 0.0:
         need = math.sqrt(2.0 * k * target)
         raise ValueError(
@@ -166,7 +202,20 @@ def _synthesize_cached(
             f"spring_max_force_N = {f_max!r} is too small for the drum to cover the stroke"
         )
     d_alpha_event = float(sol.t_events[0][0])
-    n = int(math.floor(d_alpha_event / SYNTHESIS_STEP_RAD)) + 2  # one node beyond Delta beta
+    steps = d_alpha_event / SYNTHESIS_STEP_RAD
+    if not MIN_SYNTHESIS_STEPS <= steps <= MAX_SYNTHESIS_STEPS:
+        u = r1 * d_alpha_event  # the cable paid out at the spring pulley, independent of r_1
+        lo = u / (MAX_SYNTHESIS_STEPS * SYNTHESIS_STEP_RAD)
+        hi = u / (MIN_SYNTHESIS_STEPS * SYNTHESIS_STEP_RAD)
+        raise ValueError(
+            f"spring_pulley_radius_m = {r1!r} turns the drum by Delta alpha = "
+            f"{d_alpha_event:.6g} rad over the stroke (Eq 14), {steps:.6g} synthesis steps of "
+            f"{SYNTHESIS_STEP_RAD:g} rad (Eq 13); the synthesis needs {MIN_SYNTHESIS_STEPS} to "
+            f"{MAX_SYNTHESIS_STEPS}: with these spring_max_force_N, spring_stiffness_N_per_m, "
+            f"design_foot_force_N, leg_length_m and stroke_m the valid range of "
+            f"spring_pulley_radius_m is [{lo:.6g}, {hi:.6g}]"
+        )
+    n = int(math.floor(steps)) + 2  # one node beyond Delta beta
     alpha = np.arange(n) * SYNTHESIS_STEP_RAD  # Eq 13
     beta = sol.sol(alpha)[0]
     lam = int(np.searchsorted(beta, d_beta, side="right")) - 1  # last beta_lambda <= Delta beta
