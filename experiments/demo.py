@@ -28,14 +28,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from experiments import oracle_figure
+from vrd_gym.atomic import atomic_folder, atomic_write_text, check_writable_folder
 from vrd_gym.benchmark import (
     DEFAULT_EPISODES,
     evaluate,
     headline_markdown,
     print_tables,
-    write_report,
 )
-from vrd_gym.benchmark.report import markdown_tables
+from vrd_gym.benchmark.report import markdown_tables, write_report_into
 from vrd_gym.benchmark.runner import Evaluation
 from vrd_gym.policies import resolve_policies
 from vrd_gym.policies.oracle import DEFAULT_ORACLE_EPISODES
@@ -69,7 +69,7 @@ def update_readme(path: Path, block: Sequence[str]) -> None:
         i, j = lines.index(BEGIN), lines.index(END)
     except ValueError:
         raise ValueError(f"--readme: {path} has no {BEGIN} ... {END} block") from None
-    path.write_text("\n".join([*lines[:i], *block, *lines[j + 1:]]) + "\n")
+    atomic_write_text(path, "\n".join([*lines[:i], *block, *lines[j + 1:]]) + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -90,6 +90,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--oracle-episodes must be at least 1")
     if args.readme is not None and not args.readme.is_file():
         parser.error(f"--readme: no file {args.readme}")
+    try:
+        check_writable_folder(args.out, "--out")
+    except ValueError as exc:
+        parser.error(str(exc))
     groups = ["baselines", "heuristics"]
     if importlib.util.find_spec("stable_baselines3") is not None:
         groups.append("agents")
@@ -105,13 +109,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     print_tables(ev)
     shown = " ".join(sys.argv[1:] if argv is None else argv)
     command = f"python -m experiments.demo {shown}".strip()
-    report = write_report(ev, args.out, command)
-    print(f"wrote {report}, results.csv, cases.csv, episodes.csv, results.json and the figures "
-          f"({ev.wall_time_s:.0f} s)")
+    # the results folder appears whole at the end (an interrupted run leaves none)
+    with atomic_folder(args.out) as tmp:
+        write_report_into(ev, tmp, command)
+        code = oracle_figure.main(["--out", str(tmp), "--agents-dir", str(PRETRAINED)],
+                                  shown_out=args.out)
+    print(f"wrote {args.out / 'REPORT.md'}, results.csv, cases.csv, episodes.csv, "
+          f"results.json and the figures ({ev.wall_time_s:.0f} s)")
     if args.readme is not None:
         update_readme(args.readme, readme_block(ev, command))
         print(f"rewrote the generated block of {args.readme}")
-    return oracle_figure.main(["--out", str(args.out), "--agents-dir", str(PRETRAINED)])
+    return code
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from vrd_gym.atomic import atomic_path, atomic_write_text
 from vrd_gym.envs import EnvConfig
 from vrd_gym.jsonsafe import json_safe
 from vrd_gym.params import GRAVITY_PRESETS, LanderParams
@@ -95,7 +96,9 @@ def _agents(agents_dir: str | Path | None) -> list[Policy]:
     return [load_agent(path, name) for name, path in found.items()]
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, shown_out: Path | None = None) -> int:
+    """The command; ``shown_out``: the folder to name in the last line instead of ``--out``
+    (the demo fills a temporary folder that becomes its results folder)."""
     parser = argparse.ArgumentParser(prog="python -m experiments.oracle_figure",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), metavar="DIR")
@@ -171,16 +174,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     fig.tight_layout()
     args.out.mkdir(parents=True, exist_ok=True)
     png = args.out / "oracle_schedules.png"
-    fig.savefig(png, dpi=120)
+    with atomic_path(png) as tmp:  # each file whole or not at all
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
-    (args.out / "oracle_figure.json").write_text(json.dumps(json_safe(summary), indent=1) + "\n")
+    atomic_write_text(args.out / "oracle_figure.json",
+                      json.dumps(json_safe(summary), indent=1) + "\n")
     for entry in summary:
         print(entry["scenario"])
         for p in entry["policies"]:
             print(f"  {p['policy']:<24} {p['kind']:<9} return {p['return']:8.4f}  "
                   f"peak/best {p['peak_over_best']:6.3f}  rebound/stroke "
                   f"{p['rebound_over_stroke']:.3f}")
-    print(f"wrote {png} and {args.out / 'oracle_figure.json'}")
+    shown = args.out if shown_out is None else Path(shown_out)
+    print(f"wrote {shown / png.name} and {shown / 'oracle_figure.json'}")
     return 0
 
 

@@ -49,6 +49,7 @@ __all__ = [
     "SimulationError",
     "check_sim_dt",
     "energy_balance_message",
+    "resolving_sim_dt",
     "simulate_batch",
     "simulate_drop",
 ]
@@ -62,11 +63,12 @@ DEFAULT_DURATION_S = 1.0
 #: The largest integrator step [s] any simulation takes (the step-resolution check below
 #: usually asks for less).
 MAX_SIM_DT = 1e-2
-#: The step must resolve the lander's stiffest vibration (:func:`check_sim_dt`):
-#: ``omega_max * sim_dt`` at most this, at least 4 pi (12.6) steps per period. Up to it the
-#: energy balance of every spring model stays within 0.3 % (stiff grounds, end stops and
-#: preloads included; the leapfrog itself is stable up to 2).
-MAX_OMEGA_DT = 0.5
+#: The step must keep the integrator stable on the lander's stiffest vibration
+#: (:func:`check_sim_dt`): ``omega_max * sim_dt`` at most this, half the leapfrog's stability
+#: limit of 2 (at least 2 pi steps per period; 16 at the default step on Table 2). A step within
+#: it may still be too coarse for the landing's accuracy (a fast impact on a stiff ground): the
+#: energy balance after the run says so (:data:`ENERGY_TOLERANCE`).
+MAX_OMEGA_DT = 1.0
 #: The most substeps one :func:`simulate_drop` / :func:`simulate_batch` runs (``duration_s /
 #: sim_dt``): 1e8, about ten seconds of the kernel for one lander (5000 s at the default step).
 MAX_SUBSTEPS = 100_000_000
@@ -92,8 +94,8 @@ class EnergyBalanceWarning(RuntimeWarning):
 
 
 def check_sim_dt(params: LanderParams, sim_dt: float, design=None, where: str = "sim_dt") -> None:
-    """ValueError unless the integrator step ``sim_dt`` [s] resolves the stiffest vibration of a
-    lander with ``params`` (``omega_max * sim_dt <= MAX_OMEGA_DT``, see
+    """ValueError unless the integrator step ``sim_dt`` [s] keeps the integrator stable on the
+    stiffest vibration of a lander with ``params`` (``omega_max * sim_dt <= MAX_OMEGA_DT``, see
     :func:`~vrd_gym.physics.model.stiffest_vibration`); the message names the step, the
     stiffnesses and masses that set the vibration and the valid range of the step.
     ``design``: the lander's synthesised drum (made here when None)."""
@@ -105,12 +107,25 @@ def check_sim_dt(params: LanderParams, sim_dt: float, design=None, where: str = 
     named = ", ".join(f"{k} = {v:.6g}" if k != "spring" else
                       f"the spring's steepest rate {v:.6g} N m/rad" for k, v in parts)
     raise ValueError(
-        f"{where} = {sim_dt!r} s does not resolve this lander's stiffest vibration, "
+        f"{where} = {sim_dt!r} s is too coarse for this lander's stiffest vibration, "
         f"omega = {omega:.6g} rad/s (period {2 * math.pi / omega * 1e3:.4g} ms) from {named} "
         f"on leg_mass_kg = {params.leg_mass_kg!r} and leg_length_m = {params.leg_length_m!r}: "
         f"the integrator needs omega * {where} <= {MAX_OMEGA_DT:g}, valid range of {where} "
         f"(0, {dt_max:.6g}] s; or softer contacts, a heavier leg"
     )
+
+
+def resolving_sim_dt(params: LanderParams, sim_dt: float, design=None) -> float:
+    """``sim_dt`` [s], halved as often as needed for :func:`check_sim_dt` to accept it on a
+    lander with ``params`` (a study that sweeps parameters at one step takes this one where a
+    lander needs a finer step)."""
+    omega, _ = stiffest_vibration(params, design)
+    dt = float(sim_dt)
+    if not (math.isfinite(omega) and omega > 0.0):
+        return dt
+    while omega * dt > MAX_OMEGA_DT:
+        dt *= 0.5
+    return dt
 
 
 def energy_balance_message(metrics: DropMetrics, sim_dt: float) -> str | None:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from vrd_gym.params import LanderParams
-from vrd_gym.simulation import DEFAULT_SIM_DT, simulate_batch
+from vrd_gym.simulation import DEFAULT_SIM_DT, resolving_sim_dt, simulate_batch
 
 from .. import paper_values as PV
 from . import style
@@ -249,17 +249,25 @@ class Context:
     # -- simulations ------------------------------------------------------------------------
     def metrics(self, params: Sequence[LanderParams], duration_s: float,
                 advance: Callable[..., None] | None = None) -> list:
-        """simulate_batch in chunks (one compiled call per chunk)."""
-        out: list = []
+        """simulate_batch in chunks (one compiled call per chunk), each lander at the settings'
+        step or the finer one its stiffest vibration needs (``resolving_sim_dt``)."""
+        out: list = [None] * len(params)
         chunk = self.settings.chunk
-        for i in range(0, len(params), chunk):
-            part = list(params[i:i + chunk])
-            out += simulate_batch(part, sim_dt=self.settings.sim_dt, duration_s=duration_s)
-            if advance is not None:
-                advance(len(part))
+        steps: dict[float, list[int]] = {}
+        for i, p in enumerate(params):
+            steps.setdefault(resolving_sim_dt(p, self.settings.sim_dt), []).append(i)
+        for dt, group in steps.items():
+            for k in range(0, len(group), chunk):
+                part = group[k:k + chunk]
+                for i, m in zip(part, simulate_batch([params[i] for i in part], sim_dt=dt,
+                                                     duration_s=duration_s), strict=True):
+                    out[i] = m
+                if advance is not None:
+                    advance(len(part))
         return out
 
     def one(self, p: LanderParams, duration_s: float | None = None):
         """One drop's metrics (``duration_s`` defaults to the fits' window)."""
         d = self.settings.fit_duration_s if duration_s is None else duration_s
-        return simulate_batch([p], sim_dt=self.settings.sim_dt, duration_s=d)[0]
+        return simulate_batch([p], sim_dt=resolving_sim_dt(p, self.settings.sim_dt),
+                              duration_s=d)[0]

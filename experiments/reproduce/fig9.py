@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vrd_gym.params import LanderParams
-from vrd_gym.simulation import simulate_drop
+from vrd_gym.simulation import resolving_sim_dt, simulate_drop
 
 from . import style, table4
 from .context import Context
@@ -35,7 +35,8 @@ def history(ctx: Context, p: LanderParams, duration: float) -> dict[str, Any]:
     key = ("history", p, duration)
     if key in ctx.cache:
         return ctx.cache[key]
-    r = simulate_drop(p, sim_dt=ctx.settings.sim_dt, duration_s=duration, record_every=1)
+    r = simulate_drop(p, sim_dt=resolving_sim_dt(p, ctx.settings.sim_dt), duration_s=duration,
+                      record_every=1)
     t = r.time - r.time[0]
     dy = np.diff(r.y, prepend=r.y[0])
     ed = np.cumsum(-r.ground_force * dy)

@@ -20,7 +20,7 @@ from scipy import optimize
 
 from vrd_gym.params import LanderParams
 from vrd_gym.physics.synthesis import synthesize
-from vrd_gym.simulation import SimulationError, simulate_batch
+from vrd_gym.simulation import SimulationError, resolving_sim_dt, simulate_batch
 
 from .. import paper_values as PV
 from .context import BASE, Context
@@ -316,25 +316,32 @@ class FitResult:
 def simulate_many(params: Sequence[LanderParams | None], *, sim_dt: float, duration_s: float,
                   chunk: int = 4096) -> list[Any]:
     """Metrics of every lander (None for a None entry or a lander whose state went non-finite),
-    in batched kernel calls of up to ``chunk`` landers."""
+    in batched kernel calls of up to ``chunk`` landers, at ``sim_dt`` or, for a lander whose
+    stiffest vibration needs it, a step halved until it resolves it (``resolving_sim_dt``)."""
     out: list[Any] = [None] * len(params)
     idx = [i for i, p in enumerate(params) if p is not None]
+    steps: dict[float, list[int]] = {}
+    for i in idx:
+        p = params[i]
+        assert p is not None
+        steps.setdefault(resolving_sim_dt(p, sim_dt), []).append(i)
 
-    def run(part: list[int]) -> None:
+    def run(part: list[int], dt: float) -> None:
         try:
-            ms = simulate_batch([params[i] for i in part], sim_dt=sim_dt, duration_s=duration_s)
+            ms = simulate_batch([params[i] for i in part], sim_dt=dt, duration_s=duration_s)
         except SimulationError:
             if len(part) == 1:  # this lander alone went non-finite
                 return
             half = len(part) // 2
-            run(part[:half])
-            run(part[half:])
+            run(part[:half], dt)
+            run(part[half:], dt)
             return
         for i, m in zip(part, ms, strict=True):
             out[i] = m
 
-    for k in range(0, len(idx), chunk):
-        run(idx[k:k + chunk])
+    for dt, group in steps.items():
+        for k in range(0, len(group), chunk):
+            run(group[k:k + chunk], dt)
     return out
 
 

@@ -119,7 +119,9 @@ def write_report(ctx: Context, sections: Sequence[str], wall_s: float, argv: Seq
         + "`; every number of the model below is computed by that run, every number of the "
         "paper comes from `experiments/paper_values.py`.",
         "",
-        f"Run: {'quick (coarse)' if s.quick else 'full'}; integrator step {s.sim_dt:g} s; "
+        f"Run: {'quick (coarse)' if s.quick else 'full'}; integrator step {s.sim_dt:g} s "
+        "(halved for a landing whose stiffest vibration needs a finer one, "
+        "`vrd_gym.simulation.resolving_sim_dt`); "
         f"sections: {', '.join(sections)}; wall time {wall_s:.1f} s. Deviation = (model - "
         "paper) / |paper|; a number reproduces when |deviation| ≤ 2 %.",
         "",

@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from vrd_gym.atomic import atomic_folder, check_writable_folder
 from vrd_gym.jsonsafe import json_safe
 
 from . import (
@@ -64,31 +65,34 @@ def run(sections: Sequence[str] | None = None, out: str | Path = "results/reprod
     sections = [s for s in SECTIONS if s in sections]
     settings = Settings.coarse(seed) if quick else Settings.full(seed)
     pols, notes = rollouts.rollout_policies(policies) if "rollouts" in sections else ([], [])
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    with Progress(progress) as prog:
-        ctx = Context(settings, out, prog, policies=pols, policy_notes=notes)
-        for name in sections:
-            ts = time.perf_counter()
-            SECTION_FUNCS[name](ctx)
-            ctx.timings[name] = time.perf_counter() - ts
-        if "table4" not in ctx.data and "table4" in ctx.cache:  # fitted for a figure
-            ctx.data["table4"] = ([table4.json_row(r) for r in ctx.cache["table4"]["rows"]]
-                                  + [table4.theoretical_row(reference(ctx))])
-            ctx.data["table4_eq27"] = [table4.json_row(r) for r in ctx.cache["table4"]["eq27"]]
-    wall = time.perf_counter() - t0
-    write_report(ctx, sections, wall, argv)
-    result = {
-        "paper": "Seriani, A New Mechanism for Soft Landing in Robotic Space Exploration",
-        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
-        "sections": sections, "wall_time_s": wall, "section_times_s": ctx.timings,
-        **{k: v for k, v in ctx.data.items()},
-        "comparisons": [c.row() for c in ctx.comparisons],
-        "reproduced_within_2_percent": sum(c.reproduced for c in ctx.comparisons),
-        "compared": sum(math.isfinite(c.deviation) for c in ctx.comparisons),
-        "out": display_path(out), "files": sorted(set(ctx.files)) + ["results.json"],
-    }
-    result = json_safe(result)
-    (out / "results.json").write_text(json.dumps(result, indent=1))
+    out = check_writable_folder(out, "--out")
+    # the folder appears whole at the end: filled under a temporary name beside it, renamed
+    # when every section and the report are done (an interrupted run leaves none)
+    with atomic_folder(out) as tmp:
+        t0 = time.perf_counter()
+        with Progress(progress) as prog:
+            ctx = Context(settings, tmp, prog, policies=pols, policy_notes=notes)
+            for name in sections:
+                ts = time.perf_counter()
+                SECTION_FUNCS[name](ctx)
+                ctx.timings[name] = time.perf_counter() - ts
+            if "table4" not in ctx.data and "table4" in ctx.cache:  # fitted for a figure
+                ctx.data["table4"] = ([table4.json_row(r) for r in ctx.cache["table4"]["rows"]]
+                                      + [table4.theoretical_row(reference(ctx))])
+                ctx.data["table4_eq27"] = [table4.json_row(r)
+                                           for r in ctx.cache["table4"]["eq27"]]
+        wall = time.perf_counter() - t0
+        write_report(ctx, sections, wall, argv)
+        result = {
+            "paper": "Seriani, A New Mechanism for Soft Landing in Robotic Space Exploration",
+            "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
+            "sections": sections, "wall_time_s": wall, "section_times_s": ctx.timings,
+            **{k: v for k, v in ctx.data.items()},
+            "comparisons": [c.row() for c in ctx.comparisons],
+            "reproduced_within_2_percent": sum(c.reproduced for c in ctx.comparisons),
+            "compared": sum(math.isfinite(c.deviation) for c in ctx.comparisons),
+            "out": display_path(out), "files": sorted(set(ctx.files)) + ["results.json"],
+        }
+        result = json_safe(result)
+        (tmp / "results.json").write_text(json.dumps(result, indent=1))
     return result

@@ -23,9 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic import atomic_write_text, check_writable_file, check_writable_folder
 from ..jsonsafe import json_safe
 from ..policies import OraclePolicy, resolve_policies
-from ..policies.agent import DEFAULT_AGENTS_DIR
+from ..policies.agent import DEFAULT_AGENTS_DIR, shipped_agents
 from ..policies.oracle import DEFAULT_ORACLE_EPISODES, OracleSettings
 from .report import print_tables, to_json, write_report
 from .runner import evaluate, oracle_suite
@@ -58,12 +59,29 @@ def add_arguments(parser: Any) -> None:
                              f"(default {DEFAULT_ORACLE_EPISODES}; each is an optimisation, "
                              "cached)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--out", metavar="DIR", help="write CSV, REPORT.md and figures here")
+    parser.add_argument("--out", metavar="DIR",
+                        help="write CSV, REPORT.md and figures here (a folder written whole at "
+                             "the end: an interrupted run leaves none; checked before the run)")
+
+
+def _check_agents_dir(args: Any) -> None:
+    """``--agents-dir``: a folder when given (or when ``--policies`` asks for the agents), and
+    one that holds agents when ``--policies`` names the group ``agents``."""
+    folder = Path(args.agents_dir)
+    names = [n.strip() for n in str(args.policies).split(",")]
+    wants = "agents" in names
+    if (wants or str(args.agents_dir) != str(DEFAULT_AGENTS_DIR)) and not folder.is_dir():
+        raise ValueError(f"--agents-dir: {args.agents_dir!r} is not a folder (it should hold "
+                         "one sub-folder per agent, each with a model.zip)")
+    if wants and not shipped_agents(folder):
+        raise ValueError(f"--policies agents: --agents-dir {args.agents_dir!r} holds no agent "
+                         "(a sub-folder with a model.zip)")
 
 
 def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
     """Run the benchmark from parsed :func:`add_arguments` options; raises ValueError on a bad
-    option value (with the option's name)."""
+    option value (with the option's name), every one before anything runs: the groups, the
+    policies (their model files loaded), the agents' folder, the ``--out`` folder."""
     if args.episodes < 1:
         raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
     if args.oracle_episodes < 1:
@@ -73,10 +91,15 @@ def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
         groups = suite.resolve(args.suite)
     except ValueError as exc:
         raise ValueError(f"--suite: {exc}") from None
+    _check_agents_dir(args)
+    if args.out is not None:
+        check_writable_folder(args.out, "--out")
     try:
         policies = resolve_policies(args.policies, args.agents_dir, suite.env_id)
     except ValueError as exc:
         raise ValueError(f"--policies: {exc}") from None
+    if not policies:
+        raise ValueError(f"--policies: {args.policies!r} gives no policy")
     for p in policies:
         if p.kind == "oracle":
             p.max_episodes = args.oracle_episodes
@@ -105,7 +128,8 @@ def add_oracle_arguments(parser: Any) -> None:
     parser.add_argument("--spring", default="vrd", metavar="SPRING",
                         help="the leg's spring model (default vrd; linear for oracle-linear)")
     parser.add_argument("--no-cache", action="store_true", help="optimise again, store nothing")
-    parser.add_argument("--json", metavar="FILE", help="write every landing's statistics here")
+    parser.add_argument("--json", metavar="FILE",
+                        help="write every landing's statistics here (checked before the run)")
 
 
 def run_oracle_from_args(args: Any) -> int:
@@ -121,6 +145,8 @@ def run_oracle_from_args(args: Any) -> int:
         oracle = OraclePolicy(spring=args.spring)
     except ValueError as exc:
         raise ValueError(f"--spring: {exc}") from None
+    if args.json:
+        check_writable_file(args.json, "--json")
     t0 = time.perf_counter()
     rows = oracle_suite(groups, suite=suite, episodes=args.episodes, settings=OracleSettings(),
                         cache=not args.no_cache, oracle=oracle)
@@ -153,5 +179,5 @@ def run_oracle_from_args(args: Any) -> int:
               f"{np.mean([o['generations'] for o in fresh]):.1f} generations, within 1e-3 of "
               f"the final return after {np.mean([o['converged_generation'] for o in fresh]):.1f}")
     if args.json:
-        Path(args.json).write_text(json.dumps(json_safe(out), indent=1) + "\n")
+        atomic_write_text(args.json, json.dumps(json_safe(out), indent=1) + "\n")
     return 0

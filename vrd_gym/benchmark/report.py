@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic import atomic_folder
 from ..jsonsafe import json_safe
 from .runner import Evaluation, Result
 from .stats import CONFIDENCE, EPISODE_FIELDS, METRICS, paired_difference, verdict
@@ -37,6 +38,7 @@ __all__ = [
     "to_json",
     "write_csv",
     "write_report",
+    "write_report_into",
 ]
 
 
@@ -558,7 +560,21 @@ def _return_formula(ev: Evaluation) -> str:
 
 
 def write_report(ev: Evaluation, out: str | Path, command: str = "vrd-gym evaluate") -> Path:
-    """CSV files, figures, ``results.json`` and ``REPORT.md`` into ``out``; returns the report."""
+    """CSV files, figures, ``results.json`` and ``REPORT.md`` as the folder ``out``; returns
+    the report's path. The folder is written whole or not at all: filled under a temporary
+    name beside it and renamed at the end (a folder already there is replaced), so that an
+    interrupted run leaves ``out`` as it was (:func:`vrd_gym.atomic.atomic_folder`)."""
+    out = Path(out)
+    with atomic_folder(out) as tmp:
+        write_report_into(ev, tmp, command)
+    return out / "REPORT.md"
+
+
+def write_report_into(ev: Evaluation, out: str | Path,
+                      command: str = "vrd-gym evaluate") -> Path:
+    """:func:`write_report`'s files into the existing folder ``out`` as they are made (a
+    caller that adds files of its own fills a folder of :func:`vrd_gym.atomic.atomic_folder`
+    with it); returns the report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(ev, out)

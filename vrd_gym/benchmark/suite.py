@@ -125,9 +125,15 @@ class Suite:
 
     def resolve(self, spec: str | Sequence[str]) -> list[ScenarioGroup]:
         """Scenario groups from names (a list or a comma-separated string) or ``all``."""
+        if not isinstance(spec, (str, Sequence)) or any(
+                not isinstance(s, str) for s in ([spec] if isinstance(spec, str) else spec)):
+            raise ValueError(f"scenario groups must be names; got {spec!r}")
         names = [s.strip() for s in (spec.split(",") if isinstance(spec, str) else spec)]
         names = [n for n in names if n]
-        if not names or "all" in names:
+        if not names:
+            raise ValueError(f"no scenario group given ({spec!r}); valid: all, "
+                             f"{', '.join(self.groups)}")
+        if "all" in names:
             return list(self.groups.values())
         bad = [n for n in names if n not in self.groups]
         if bad:

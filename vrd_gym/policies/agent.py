@@ -108,16 +108,44 @@ class AgentPolicy(Policy):
         return stack
 
 
-def _algo_of(model_path: Path) -> str:
-    """``ppo`` or ``sac``, from ``run.json`` beside the model or the model file's metadata."""
+def _run_info(model_path: Path) -> dict[str, Any]:
+    """``run.json`` beside the model as a dict ({} without one); ValueError naming the file if
+    it is not a JSON object."""
     run = model_path.parent / "run.json"
-    if run.is_file():
-        algo = json.loads(run.read_text()).get("algo")
-        if algo:
-            return str(algo).lower()
-    with zipfile.ZipFile(model_path) as zf:
-        data = json.loads(zf.read("data"))
-    module = str(data.get("policy_class", {}).get("__module__", ""))
+    if not run.is_file():
+        return {}
+    try:
+        info = json.loads(run.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{run}: not a readable run.json ({exc})") from None
+    if not isinstance(info, dict):
+        raise ValueError(f"{run}: not a run.json (a JSON object); got {type(info).__name__}")
+    return info
+
+
+def _model_data(model_path: Path) -> dict[str, Any]:
+    """The ``data`` entry of a stable-baselines3 model file; ValueError naming the file if it
+    is not one (empty, truncated, not a zip, no data)."""
+    try:
+        with zipfile.ZipFile(model_path) as zf:
+            data = json.loads(zf.read("data"))
+    except (OSError, zipfile.BadZipFile, KeyError, ValueError, EOFError) as exc:
+        raise ValueError(f"{model_path}: not a readable stable-baselines3 model file "
+                         f"({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{model_path}: not a stable-baselines3 model file (its data is not "
+                         "a JSON object)")
+    return data
+
+
+def _algo_of(model_path: Path, run: Mapping[str, Any]) -> str:
+    """``ppo`` or ``sac``, from ``run.json`` beside the model or the model file's metadata."""
+    algo = run.get("algo")
+    if algo:
+        return str(algo).lower()
+    data = _model_data(model_path)
+    policy_class = data.get("policy_class")
+    module = str(policy_class.get("__module__", "")) if isinstance(policy_class, dict) else ""
     for algo in ("ppo", "sac", "td3", "a2c", "ddpg"):
         if f".{algo}." in module:
             return algo
@@ -143,27 +171,44 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     torch.set_num_threads(1)  # inference on small batches: threads only add overhead
     import stable_baselines3 as sb3  # noqa: PLC0415
 
-    algo = _algo_of(model_path)
+    info = _run_info(model_path)
+    algo = _algo_of(model_path, info)
     cls = getattr(sb3, algo.upper(), None)
     if cls is None:
         raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3")
-    model = cls.load(str(model_path), device="cpu")
+    _model_data(model_path)  # a file that is not a model: one clear line, before loading
+    try:
+        model = cls.load(str(model_path), device="cpu")
+    except Exception as exc:  # noqa: BLE001 - whatever a damaged file makes the loader raise
+        raise ValueError(f"{model_path}: not a readable {algo.upper()} model "
+                         f"({type(exc).__name__}: {exc})") from None
     norm = None
     norm_path = model_path.parent / "vecnormalize.pkl"
     if norm_path.is_file():
-        with open(norm_path, "rb") as fh:
-            norm = pickle.load(fh)  # noqa: S301 - a file of the user's own training run
+        try:
+            with open(norm_path, "rb") as fh:
+                norm = pickle.load(fh)  # noqa: S301 - a file of the user's own training run
+        except Exception as exc:  # noqa: BLE001 - a damaged pickle raises anything
+            raise ValueError(f"{norm_path}: not a readable VecNormalize file "
+                             f"({type(exc).__name__}: {exc})") from None
+        if not callable(getattr(norm, "normalize_obs", None)):
+            raise ValueError(f"{norm_path}: not a VecNormalize (the observation statistics); "
+                             f"got {type(norm).__name__}")
         norm.training = False
     env_overrides: dict[str, Any] = {}
     repeat = stack = 1
     description = f"{algo.upper()} ({model_path})"
-    run = model_path.parent / "run.json"
-    if run.is_file():
-        info = json.loads(run.read_text())
-        env_overrides = {k: v for k, v in (info.get("env_kwargs") or {}).items()
-                         if k in AGENT_ENV_KEYS}
-        repeat = int(info.get("action_repeat", 1))
-        stack = int(info.get("frame_stack") or 1)
+    if info:
+        kwargs = info.get("env_kwargs") or {}
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"{model_path.parent / 'run.json'}: env_kwargs must be an object")
+        env_overrides = {k: v for k, v in kwargs.items() if k in AGENT_ENV_KEYS}
+        try:
+            repeat = int(info.get("action_repeat", 1))
+            stack = int(info.get("frame_stack") or 1)
+        except (TypeError, ValueError):
+            raise ValueError(f"{model_path.parent / 'run.json'}: action_repeat and frame_stack "
+                             "must be integers") from None
         steps = info.get("env_steps") or info.get("timesteps")
         if steps:
             given = env_overrides.get("spring", "vrd")
