@@ -52,16 +52,17 @@ def test_summarise_means_rates_and_the_censored_settling_time():
     infos = [
         {"episode_return": -2.0, "peak_over_best": 2.0, "eta_E_eff": 0.5, "rebound_height": 0.01,
          "bottomed_out": False, "crashed": False, "settled": True, "duration": 0.3,
-         "peak_deceleration": 70.0},
-        {"episode_return": -4.0, "peak_over_best": 3.0, "eta_E_eff": math.nan,
+         "peak_deceleration": 70.0, "friction_locked": False},
+        {"episode_return": -4.0, "peak_over_best": 3.0, "eta_E_eff": math.inf,  # undefined
          "rebound_height": 0.03, "bottomed_out": True, "crashed": False, "settled": False,
-         "duration": 1.5, "peak_deceleration": 110.0},
+         "duration": 1.5, "peak_deceleration": 110.0, "friction_locked": True},
     ]
     m = summarise(episode_records(infos, EnvConfig()))
     assert list(m) == list(METRICS)
     assert m["return_mean"] == -3.0 and m["return_std"] == 1.0
     assert m["eta_E_eff_mean"] == 0.5  # over the episodes that define it
     assert m["bottom_out_rate"] == 0.5 and m["settled_rate"] == 0.5
+    assert m["friction_locked_rate"] == 0.5
     # settled 0.1 s before the end; the unsettled episode counts as the 1.5 s limit
     assert m["settle_time_mean"] == pytest.approx((0.2 + 1.5) / 2)
     # the settle time and the time limit are the scenario's own

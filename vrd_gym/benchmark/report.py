@@ -31,6 +31,7 @@ __all__ = [
     "COMPARED",
     "compare",
     "comparison_statement",
+    "friction_lock_note",
     "headline_markdown",
     "markdown_tables",
     "print_tables",
@@ -127,8 +128,32 @@ def _markdown(headers: Sequence[str], rows: Sequence[Sequence[str]],
     return text.splitlines()
 
 
+def friction_lock_note(ev: Evaluation, group: str) -> str:
+    """The note under a group's table when some of its landings locked by friction (the
+    environment's ``friction_locked``), else "": how many, and why they are not a policy's
+    failure."""
+    counts = {(int(round(r.metrics["friction_locked_rate"] * r.n_episodes)), r.n_episodes)
+              for r in ev.group_results(group)
+              if math.isfinite(r.metrics.get("friction_locked_rate", math.nan))}
+    counts = {c for c in counts if c[0] > 0}
+    if not counts:
+        return ""
+    k, n = max(counts, key=lambda c: c[1])
+    same = "for every policy" if len({c[0] / c[1] for c in counts}) == 1 else \
+        "for the policy with the most episodes (the others: " + ", ".join(
+            f"{a} of {b}" for a, b in sorted(counts) if (a, b) != (k, n)) + ")"
+    return (f"Friction lock: {k} of {n} landings ({100.0 * k / n:.1f} %) of this group lock by "
+            f"friction, {same}: their ground friction is above the foot's sticking ratio (at "
+            "most cot|θ0| = 0.603 for Table 2's leg; docs/model.md §10), so the foot sticks and "
+            "the leg cannot compress; no damping or ratchet command changes such a landing "
+            "(the chassis bounces on the ground spring and rarely settles). Their rebound and "
+            "settling are the model's, counted alike against every policy "
+            "(`friction_locked_rate`; `friction_locked` in episodes.csv).")
+
+
 def markdown_tables(ev: Evaluation) -> list[str]:
-    """The tables of :func:`print_tables` in Markdown (the best mean return in bold)."""
+    """The tables of :func:`print_tables` in Markdown (the best mean return in bold), each
+    with its friction-lock note (:func:`friction_lock_note`) where it has one."""
     lines: list[str] = []
     heads = ["policy", "kind", *(h for h, _ in COLUMNS)]
     align = ["left", "left", *(["right"] * len(COLUMNS))]
@@ -139,6 +164,9 @@ def markdown_tables(ev: Evaluation) -> list[str]:
         cells = [[f"**{r['policy']}**" if r["best"] else r["policy"], r["kind"],
                   *(r[h] for h, _ in COLUMNS)] for r in rows]
         lines += [f"### {_table_title(ev, group.name)}", "", *_markdown(heads, cells, align), ""]
+        note = friction_lock_note(ev, group.name)
+        if note:
+            lines += [note, ""]
     return lines
 
 
@@ -325,6 +353,10 @@ def print_tables(ev: Evaluation, console: Any = None) -> None:
         for r in rows:
             table.add_row(r["policy"], r["kind"], *(escape(r[h]) for h, _ in COLUMNS),
                           style="bold" if r["best"] else None)
+        note = friction_lock_note(ev, group.name)
+        if note:
+            table.caption = escape(note)
+            table.caption_justify = "left"
         console.print(table)
     cmp = compare(ev)
     if cmp is not None:

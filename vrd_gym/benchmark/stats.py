@@ -50,7 +50,7 @@ BOOTSTRAP_SEED = 0
 #: The per-episode quantities of the records (float arrays; flags as 0/1).
 EPISODE_FIELDS: tuple[str, ...] = (
     "return", "peak_over_best", "peak_deceleration", "eta_E_eff", "rebound_height",
-    "bottomed_out", "crashed", "settled", "settle_time",
+    "bottomed_out", "crashed", "settled", "settle_time", "friction_locked",
 )
 
 #: The metrics of a result (keys of ``Result.metrics``), with a label and a unit for reports.
@@ -70,6 +70,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "settled_rate": ("settled rate", ""),
     "settle_time_mean": ("settling time", "s"),
     "settle_time_std": ("settling time, std", "s"),
+    # landings whose foot friction held the leg (the env's info friction_locked): the model's,
+    # the same for every policy, reported apart so that they are not read as its failures
+    "friction_locked_rate": ("friction-locked rate", ""),
 }
 
 
@@ -80,7 +83,9 @@ def episode_records(infos: Sequence[Mapping[str, Any]],
     ``settle_time`` [s since touchdown]: a settled episode ends ``config.settle_time`` after
     its settling instant; one that never settles counts as the time limit
     (``config.time_limit_s``), so a mean over it is a lower bound where the settled rate is
-    below 1.
+    below 1. ``friction_locked`` (0/1): the foot stuck by friction and the leg could not
+    compress (the environment's info of that name): such a landing bounces on the ground spring
+    whatever the policy does (docs/model.md §10); the reports count these apart.
     """
     def arr(key: str) -> np.ndarray:
         return np.array([float(i[key]) for i in infos], dtype=np.float64)
@@ -97,6 +102,7 @@ def episode_records(infos: Sequence[Mapping[str, Any]],
         "settled": settled,
         "settle_time": np.where(settled > 0, arr("duration") - config.settle_time,
                                 config.time_limit_s),
+        "friction_locked": arr("friction_locked"),
     }
 
 
@@ -122,6 +128,7 @@ def summarise(records: Mapping[str, np.ndarray]) -> dict[str, float]:
     out["bottom_out_rate"] = float(records["bottomed_out"].mean())
     out["crash_rate"] = float(records["crashed"].mean())
     out["settled_rate"] = float(records["settled"].mean())
+    out["friction_locked_rate"] = float(records["friction_locked"].mean())
     out["return_gap_to_oracle"] = math.nan
     return {k: out[k] for k in METRICS}
 

@@ -3,7 +3,11 @@
 One JSON file per landing, keyed by a hash of the parameters, the environment configuration
 (its return-relevant part), the optimiser's settings and the code's version (the source of
 every module that determines the result), in ``$VRD_GYM_CACHE/oracle``, or ``.cache/oracle`` at
-the repository root.
+the repository root. A file is written atomically (a temporary file renamed into place) and
+validated when read (:func:`load`): its shape, its key (recomputed from the parameters, the
+environment and the settings it holds), a finite action schedule in the action space as long
+as the episode it records, a finite return equal to its info's; a file that fails any of these
+is not used, and the landing is optimised again (and the file rewritten).
 """
 
 from __future__ import annotations
@@ -20,12 +24,14 @@ from typing import Any
 import numba
 import numpy as np
 
+from ...atomic import atomic_write_text
 from ...jsonsafe import json_safe
 from ...params import LanderParams
 from ..registry import policy_names
 from .settings import OracleSettings
 
-__all__ = ["OracleResult", "cache_dir", "code_version", "landing_key", "load", "store"]
+__all__ = ["OracleResult", "cache_dir", "code_version", "landing_key", "load", "store",
+           "validate"]
 
 #: The package's folder (``vrd_gym``).
 _PACKAGE = Path(__file__).resolve().parents[2]
@@ -84,7 +90,8 @@ class OracleResult:
     def from_json(cls, d: Mapping[str, Any]) -> OracleResult:
         d = dict(d)
         d["actions"] = np.asarray(d["actions"], dtype=np.float64).reshape(-1, 2)
-        d["info"] = {k: (math.nan if v is None else v) for k, v in d["info"].items()}
+        # JSON has no infinity: the environment's info sentinel (inf: never happened) is null
+        d["info"] = {k: (math.inf if v is None else v) for k, v in d["info"].items()}
         return cls(**d, from_cache=True)
 
 
@@ -130,20 +137,77 @@ def landing_key(params: LanderParams, env: Mapping[str, Any],
     """The cache key of one landing: a hash of its parameters, the oracle's environment
     settings (:func:`~vrd_gym.policies.oracle.oracle_env`), the settings and
     :func:`code_version`."""
-    blob = json.dumps({"params": params.to_dict(), "env": dict(env),
-                       "settings": asdict(settings or OracleSettings()),
+    return _key(params.to_dict(), dict(env), asdict(settings or OracleSettings()))
+
+
+def _key(params: Mapping[str, Any], env: Mapping[str, Any], settings: Mapping[str, Any]) -> str:
+    blob = json.dumps({"params": dict(params), "env": dict(env), "settings": dict(settings),
                        "code": code_version()}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
+#: The fields of a cache file and the JSON types each must have.
+_FIELDS: dict[str, tuple[type, ...]] = {
+    "key": (str,), "params": (dict,), "env": (dict,), "settings": (dict,), "actions": (list,),
+    "episode_return": (int, float), "info": (dict,), "base": (str,), "base_returns": (dict,),
+    "evaluations": (int,), "generations": (int,), "history": (list,),
+    "wall_time_s": (int, float),
+}
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def validate(d: Any, key: str) -> str | None:
+    """Why the decoded cache file ``d`` is not a valid result of the landing ``key`` (None if
+    it is): the shape and types of its fields, its key (recomputed from what it holds), an
+    action schedule of finite pairs in [-1, 1] as long as the episode it records
+    (``info["duration"] / env["ctrl_dt"]`` steps), finite returns."""
+    if not isinstance(d, dict):
+        return f"not a JSON object ({type(d).__name__})"
+    if set(d) != set(_FIELDS):
+        return f"fields {sorted(d)}, not {sorted(_FIELDS)}"
+    for name, types in _FIELDS.items():
+        if not isinstance(d[name], types) or isinstance(d[name], bool):
+            return f"{name} is a {type(d[name]).__name__}"
+    if d["key"] != key:
+        return f"the key {d['key']!r} is another landing's"
+    try:
+        if _key(d["params"], d["env"], d["settings"]) != key:
+            return "its parameters, environment or settings are not those of its key"
+    except (TypeError, ValueError):
+        return "its parameters, environment or settings are not JSON data"
+    acts = d["actions"]
+    if not acts or not all(isinstance(a, list) and len(a) == 2 and all(
+            _number(x) and abs(x) <= 1.0 + 1e-12 for x in a) for a in acts):
+        return "its actions are not pairs of finite numbers in [-1, 1]"
+    info, env = d["info"], d["env"]
+    dt, duration = env.get("ctrl_dt"), info.get("duration")
+    if not (_number(dt) and dt > 0.0 and _number(duration)):
+        return "its env has no ctrl_dt or its info no duration"
+    steps = round(duration / dt)
+    if len(acts) != steps:
+        return f"{len(acts)} actions for an episode of {steps} steps"
+    if not (_number(d["episode_return"]) and info.get("episode_return") == d["episode_return"]):
+        return "its return is not finite or not its info's"
+    if not (d["history"] and all(_number(x) for x in d["history"])):
+        return "its history is not finite numbers"
+    if not all(isinstance(k, str) and (v is None or _number(v))
+               for k, v in d["base_returns"].items()):
+        return "its base returns are not numbers"
+    return None
+
+
 def load(path: Path, key: str) -> OracleResult | None:
-    """The cached result at ``path`` if it is the one of ``key`` (else None: missing, another
-    landing's, or unreadable)."""
+    """The cached result at ``path`` if it is a valid result of the landing ``key``
+    (:func:`validate`); None if it is missing, unreadable, another landing's, or not valid
+    (the caller then optimises again and overwrites it)."""
     try:
         d = json.loads(path.read_text())
-    except (OSError, ValueError):
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         return None
-    if d.get("key") != key:
+    if validate(d, key) is not None:
         return None
     try:
         return OracleResult.from_json(d)
@@ -153,7 +217,4 @@ def load(path: Path, key: str) -> OracleResult | None:
 
 def store(path: Path, result: OracleResult) -> None:
     """Write ``result`` to ``path`` atomically (a concurrent reader never sees half a file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps(result.to_json(), allow_nan=False))
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(result.to_json(), allow_nan=False))
