@@ -379,6 +379,25 @@ class LanderParams:
         """
         return self.touchdown_speed_m_s**2 / (2.0 * self.available_stroke_m)
 
+    @property
+    def sticking_friction(self) -> float:
+        """mu*: the ground friction from which a foot that touches down sticks, so that the leg
+        never compresses (the friction lock of docs/model.md §10).
+
+        With the foot held and the leg at rest at theta_0 (where the spring's torque is still
+        zero), the leg's torque balance about the hinge asks the ground for a tangential force
+        ``|F_t| = F_n (cos theta_0 (1 - m_l a / (s M_t)))/|sin theta_0|`` (``M_t = m/3 + m_l``:
+        the leg's own inertia, carried down with the decelerating hinge, takes part of the
+        torque); Coulomb friction supplies it while ``mu >= |F_t| / F_n``, whatever the load:
+        ``mu* = cot|theta_0| (1 - m_l a / (s M_t))``, 0.584 for Table 2 (cot|theta_0| = 0.603
+        for a massless leg). Exact for a friction band ``v_mu,tol`` -> 0; with the default band
+        the foot creeps, the spring's preload engages and the leg locks from a lower friction
+        (about 0.55 for the Table 2 drop)."""
+        th = self.rest_angle_rad
+        share = self.leg_mass_kg * self.leg_com_distance_m / (
+            self.leg_length_m * self.total_mass_per_leg_kg)
+        return math.cos(th) * (1.0 - share) / abs(math.sin(th))
+
     def spring_torque_parameters(self) -> tuple[float, float]:
         """(M_0, k) of the parametric springs (Eqs 25-27), with the Table 4 defaults.
 
