@@ -33,6 +33,11 @@ def _umask() -> int:
 
 def _writable_dir(folder: Path, what: str) -> None:
     """ValueError unless ``folder`` exists (or can be made) and a file can be created in it."""
+    for above in (folder, *folder.parents):
+        if above.exists():
+            if not above.is_dir():
+                raise ValueError(f"{what}: {above} is a file, not a folder")
+            break
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

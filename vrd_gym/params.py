@@ -186,7 +186,8 @@ class LanderParams:
         # (10^4 times the critical damping of Table 2's ground; far beyond, the contact's
         # implicit damping solve loses its precision)
         "ground_damping_Ns_per_m": _Range(0.0, 1e6),
-        "ground_friction": _Range(0.0),
+        # (ten times any pair of materials; a foot locks from about 0.58, docs/model.md §10)
+        "ground_friction": _Range(0.0, 10.0),
         "friction_velocity_tolerance_m_s": _Range(0.0, low_open=True),
         "spring_preload_Nm": _Range(0.0),
         "spring_rate_Nm_per_rad": _Range(0.0),

@@ -44,7 +44,10 @@ __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "FRICTION_LOCK_DEFLECTION",
     "MAX_DAMPING_NMS_PER_RAD",
+    "MAX_SETTLE_CLEARANCE_M",
+    "MAX_SETTLE_TIME_S",
     "MAX_SUBSTEPS_PER_STEP",
+    "MAX_WEIGHT",
     "NEVER",
     "EnvConfig",
     "coerce_actions",
@@ -74,6 +77,13 @@ DEFAULT_WEIGHTS = {"w_peak": 1.0, "w_rebound": 1.0, "w_bottom": 1.0, "w_crash": 
 MAX_DAMPING_NMS_PER_RAD = 10.0
 #: The most physics substeps one control step may take (``ctrl_dt / sim_dt``).
 MAX_SUBSTEPS_PER_STEP = 100_000
+#: The largest reward weight: a million times the default ones; beyond, a penalty could
+#: overflow floating point.
+MAX_WEIGHT = 1e6
+#: The largest ``settle_time`` [s] (a day of simulated time) and ``settle_clearance`` [m] (four
+#: leg lengths of Table 2 above the ground).
+MAX_SETTLE_TIME_S = 86_400.0
+MAX_SETTLE_CLEARANCE_M = 1.0
 #: The value of an info entry that is undefined in the episode (DropMetrics' NaN): a time that
 #: never came (``inversion_time``, ``deceleration_time`` without an inversion point,
 #: ``bottom_out_time`` without a bottom-out) or a ratio whose denominator is zero or undefined
@@ -132,8 +142,9 @@ def _number(name: str, value: Any, *, low: float = -math.inf, low_open: bool = F
 
 def _sensor_noise(value: Any, n: int) -> np.ndarray:
     """``sensor_noise`` as a (1,) or (n,) float array of finite standard deviations >= 0."""
-    bad = ValueError(f"sensor_noise = {value!r} must be a standard deviation >= 0 (a number) or "
-                     f"{n} of them (one per observation channel 0-{n - 1})")
+    bad = ValueError(f"sensor_noise = {value!r} must be a standard deviation in "
+                     f"[0, {S.OBS_BOUND:g}] (normalised units: at most the observation's bound; "
+                     f"a number) or {n} of them (one per observation channel 0-{n - 1})")
     if isinstance(value, (str, bytes, bool, np.bool_, Mapping)) or value is None:
         raise bad
     try:
@@ -143,7 +154,8 @@ def _sensor_noise(value: Any, n: int) -> np.ndarray:
     if noise.dtype.kind not in "iuf" or noise.ndim > 1:
         raise bad
     noise = noise.astype(np.float64)
-    if noise.shape not in ((), (n,)) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
+    if noise.shape not in ((), (n,)) or not np.all(np.isfinite(noise)) or np.any(noise < 0) \
+            or np.any(noise > S.OBS_BOUND):
         raise bad
     return noise
 
@@ -289,19 +301,12 @@ class EnvConfig:
                 f"sim_dt = {sim_dt!r}"
             )
         self.n_substeps = int(n_sub)
-        # the step must resolve every lander the domain can give (its fixed parameters and
-        # each end of its ranges; a reset to other parameters is checked when it comes)
-        for where, p in self.domain.corners():
-            try:
-                check_sim_dt(p, self.sim_dt)
-            except ValueError as exc:
-                raise ValueError(f"{exc} ({where})" if where else str(exc)) from None
         # (a weight is a penalty: negative ones would reward crashes and bottoming out)
         self.weights = {
-            "w_peak": _number("w_peak", w_peak, low=0.0),
-            "w_rebound": _number("w_rebound", w_rebound, low=0.0),
-            "w_bottom": _number("w_bottom", w_bottom, low=0.0),
-            "w_crash": _number("w_crash", w_crash, low=0.0),
+            "w_peak": _number("w_peak", w_peak, low=0.0, high=MAX_WEIGHT),
+            "w_rebound": _number("w_rebound", w_rebound, low=0.0, high=MAX_WEIGHT),
+            "w_bottom": _number("w_bottom", w_bottom, low=0.0, high=MAX_WEIGHT),
+            "w_crash": _number("w_crash", w_crash, low=0.0, high=MAX_WEIGHT),
         }
         if not isinstance(observe_params, (bool, np.bool_)):
             raise ValueError(f"observe_params must be True or False; got {observe_params!r}")
@@ -313,13 +318,14 @@ class EnvConfig:
             noise = np.array([float(noise) if ch.sensor else 0.0
                               for ch in layout.channels[: S.N_BASE_OBS]])
         self.sensor_noise: np.ndarray | None = noise if np.any(noise > 0) else None
-        self.settle_time = _number("settle_time", settle_time, low=0.0)
+        self.settle_time = _number("settle_time", settle_time, low=0.0, high=MAX_SETTLE_TIME_S)
         self.settle_energy_fraction = _number(
             "settle_energy_fraction", settle_energy_fraction, low=0.0, high=1.0
         )
         # (below the undeformed ground a foot is always pressed in: a negative clearance would
         # ask for a foot that never rests)
-        self.settle_clearance = _number("settle_clearance", settle_clearance, low=0.0)
+        self.settle_clearance = _number("settle_clearance", settle_clearance, low=0.0,
+                                        high=MAX_SETTLE_CLEARANCE_M)
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, (bool, np.bool_)) or not isinstance(
                 max_episode_steps, (int, np.integer)
@@ -330,6 +336,14 @@ class EnvConfig:
             max_episode_steps = int(max_episode_steps)
         self.max_episode_steps = max_episode_steps
         self.settle_steps = max(1, math.ceil(self.settle_time / self.ctrl_dt - 1e-9))
+        # last, once every argument is known good: the step must keep the integrator stable on
+        # every lander the domain can give (its fixed parameters and each end of its ranges,
+        # drums synthesised; a reset to other parameters is checked when it comes)
+        for where, p in self.domain.corners():
+            try:
+                check_sim_dt(p, self.sim_dt)
+            except ValueError as exc:
+                raise ValueError(f"{exc} ({where})" if where else str(exc)) from None
 
         self.obs_dim = layout.dim
         assert self.obs_dim == S.N_BASE_OBS + (S.N_PARAM_OBS if self.observe_params else 0)

@@ -235,12 +235,12 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     | `c_min`, `c_max`         | float                    | 0.0, 0.2            | commanded damping range [N m s/rad], `0 <= c_min < c_max <= 10` |
     | `ctrl_dt`                | float                    | 1e-3                | control interval [s] |
     | `sim_dt`                 | float                    | 5e-5                | physics step [s], (0, 0.01]; `ctrl_dt` must be a multiple (at most 100 000 substeps) and the step must resolve the lander (`vrd_gym.simulation.check_sim_dt`) |
-    | `w_peak`, `w_rebound`, `w_bottom`, `w_crash` | float | 1, 1, 1, 10      | reward weights, >= 0 (penalties) |
+    | `w_peak`, `w_rebound`, `w_bottom`, `w_crash` | float | 1, 1, 1, 10      | reward weights, in [0, 1e6] (penalties) |
     | `observe_params`         | bool                     | `False`             | append the privileged parameters |
-    | `sensor_noise`           | float or 9 floats        | 0.0                 | noise standard deviation (normalised units), >= 0 |
-    | `settle_time`            | float                    | 0.1                 | [s], see Episode End |
+    | `sensor_noise`           | float or 9 floats        | 0.0                 | noise standard deviation (normalised units), in [0, 10] |
+    | `settle_time`            | float                    | 0.1                 | [s], in [0, 86400], see Episode End |
     | `settle_energy_fraction` | float                    | 0.01                | in [0, 1], see Episode End |
-    | `settle_clearance`       | float                    | 0.01                | [m], >= 0, see Episode End |
+    | `settle_clearance`       | float                    | 0.01                | [m], in [0, 1], see Episode End |
     | `max_episode_steps`      | int or None              | 1500                | the environment's own step limit (None: none) |
 
     Invalid arguments raise `ValueError` naming the argument, its value and its valid range

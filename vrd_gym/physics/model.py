@@ -253,14 +253,13 @@ def stiffest_vibration(params: LanderParams, design: VRDDesign | None = None
     mt = params.total_mass_per_leg_kg
     c = _COS_GRID
     kg = stiffness["ground_stiffness_N_per_m"]
-    k11 = kg
-    k12 = kg * s * c
-    k22 = kg * s * s * c * c + stiffness["end_stop_stiffness_Nm_per_rad"] + spring_rate
-    m12 = ml * a * c
-    det_m = mt * j - m12 * m12
-    trace = k11 * j + k22 * mt - 2.0 * k12 * m12
-    det_k = k11 * k22 - k12 * k12
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(over="ignore", invalid="ignore"):  # (absurd stiffnesses: inf, refused)
+        k12 = kg * s * c
+        k22 = kg * s * s * c * c + stiffness["end_stop_stiffness_Nm_per_rad"] + spring_rate
+        m12 = ml * a * c
+        det_m = mt * j - m12 * m12
+        trace = kg * j + k22 * mt - 2.0 * k12 * m12
+        det_k = kg * k22 - k12 * k12
         lam = (trace + np.sqrt(np.maximum(trace * trace - 4.0 * det_m * det_k, 0.0))) \
             / (2.0 * det_m)
-    return float(math.sqrt(np.max(lam))), stiffness
+    return float(math.sqrt(np.max(lam))) if np.all(lam >= 0.0) else math.inf, stiffness

@@ -231,7 +231,7 @@ def _synthesize_cached(
     dbeta = np.array([rhs(ai, [bi])[0] for ai, bi in zip(a, b)])
     dg = r * dbeta
     d2g = np.gradient(dg, SYNTHESIS_STEP_RAD)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # (an unreal profile)
         gamma = np.arccos(dg / c_d)
         l_t = c_d * np.sin(gamma) / (1.0 + d2g / np.sqrt(c_d**2 - dg**2))
     base = np.einsum("nij,j->ni", _rot(a), np.array([c_d, 0.0]))

@@ -164,6 +164,11 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     model_path = p / "model.zip" if p.is_dir() else p
     if not model_path.is_file():
         raise ValueError(f"no model file at {model_path}")
+    # a file that is not a model (empty, truncated, another zip): one clear line, before
+    # anything is imported or loaded
+    info = _run_info(model_path)
+    _model_data(model_path)
+    algo = _algo_of(model_path, info)
     # torch and stable-baselines3 are optional dependencies (the train extra): imported here,
     # when an agent is loaded, so that the package imports without them
     import torch  # noqa: PLC0415
@@ -171,12 +176,9 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     torch.set_num_threads(1)  # inference on small batches: threads only add overhead
     import stable_baselines3 as sb3  # noqa: PLC0415
 
-    info = _run_info(model_path)
-    algo = _algo_of(model_path, info)
     cls = getattr(sb3, algo.upper(), None)
     if cls is None:
         raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3")
-    _model_data(model_path)  # a file that is not a model: one clear line, before loading
     try:
         model = cls.load(str(model_path), device="cpu")
     except Exception as exc:  # noqa: BLE001 - whatever a damaged file makes the loader raise
