@@ -126,8 +126,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\nnominal drop, ratchet from touchdown, default friction band:")
     print(f"{'mu':>6} {'Y_d [m]':>8} {'defl/stroke':>11} {'rebound [m]':>11}  friction_locked")
     for r in result["nominal"]:
-        print(f"{r['ground_friction']:>6.2f} {r['Y_d_m']:>8.4f} {r['deflection_over_stroke']:>11.4f}"
-              f" {r['rebound_m']:>11.3f}  {r['friction_locked']}")
+        print(f"{r['ground_friction']:>6.2f} {r['Y_d_m']:>8.4f} "
+              f"{r['deflection_over_stroke']:>11.4f} {r['rebound_m']:>11.3f}  "
+              f"{r['friction_locked']}")
     t = result["table5"]
     n = t["episodes"]
     print(f"\ntable5 group ({n} landings from seed {t['seed']}, friction 0-0.6): locked "

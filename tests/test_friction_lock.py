@@ -13,7 +13,7 @@ import pytest
 from experiments import friction_lock
 from vrd_gym.benchmark import SUITE, evaluate
 from vrd_gym.benchmark.report import friction_lock_note, markdown_tables
-from vrd_gym.envs import EnvConfig, VRDLanderEnv, VRDLanderVectorEnv
+from vrd_gym.envs import VRDLanderEnv, VRDLanderVectorEnv
 from vrd_gym.params import LanderParams
 from vrd_gym.policies import make_policy
 from vrd_gym.simulation import simulate_drop

@@ -121,9 +121,9 @@ class LanderParams:
     range; the touchdown speed (given, or sqrt(2 g H)) is at most
     :data:`MAX_TOUCHDOWN_SPEED_M_S` (0 is a set-down at rest: the physics takes it, the
     environments, whose reward is normalised by the drop, do not), and every derived quantity
-    the physics uses must be a finite number. Whether the VRD drum can be synthesised, and whether an integrator step
-    resolves the lander, is checked where the drum and the step are known
-    (:func:`vrd_gym.physics.synthesis.synthesize`, :class:`vrd_gym.simulation.LanderBatch`).
+    the physics uses must be a finite number. Whether the VRD drum can be synthesised, and
+    whether an integrator step resolves the lander, is checked where the drum and the step are
+    known (:func:`vrd_gym.physics.synthesis.synthesize`, :class:`vrd_gym.simulation.LanderBatch`).
     Use :meth:`replace` for variations.
     """
 

@@ -186,7 +186,8 @@ class LanderBatch:
     def _check_step(sim_dt: float) -> None:
         if isinstance(sim_dt, bool) or not (isinstance(sim_dt, (int, float, np.floating))
                                             and math.isfinite(sim_dt) and 0 < sim_dt <= MAX_SIM_DT):
-            raise ValueError(f"sim_dt = {sim_dt!r} is outside its valid range (0, {MAX_SIM_DT:g}] s")
+            raise ValueError(
+                f"sim_dt = {sim_dt!r} is outside its valid range (0, {MAX_SIM_DT:g}] s")
 
     @property
     def n(self) -> int:

@@ -20,12 +20,9 @@ import numpy as np
 from gymnasium import logger, spaces
 
 from ..params import SPRING_MODELS, LanderParams, ParamsCache
-from ..physics import kernel as K
 from ..physics import laws
-from ..physics.metrics import (
-    BOOL_METRICS,
-    METRIC_NAMES as _METRIC_NAMES,
-)
+from ..physics.metrics import BOOL_METRICS
+from ..physics.metrics import METRIC_NAMES as _METRIC_NAMES
 from ..simulation import (
     DEFAULT_SIM_DT,
     ENERGY_TOLERANCE,

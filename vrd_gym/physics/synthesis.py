@@ -187,16 +187,17 @@ def _synthesize_cached(
 
     reached.terminal = True
     reached.direction = 1
-    sol = solve_ivp(
-        rhs,
-        (0.0, alpha_limit),
-        [0.0],
-        method="RK45",  # Dormand-Prince, as in the paper
-        rtol=rtol,
-        atol=atol,
-        dense_output=True,
-        events=reached,
-    )
+    with np.errstate(over="ignore"):  # (a drum of absurd scale: refused by the checks below)
+        sol = solve_ivp(
+            rhs,
+            (0.0, alpha_limit),
+            [0.0],
+            method="RK45",  # Dormand-Prince, as in the paper
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+            events=reached,
+        )
     if sol.t_events[0].size == 0:
         raise ValueError(
             f"spring_max_force_N = {f_max!r} is too small for the drum to cover the stroke"
