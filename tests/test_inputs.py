@@ -266,6 +266,8 @@ def test_a_weight_of_zero_and_a_clearance_of_zero_are_valid():
     ({1: 2}, "options keys must be names"),
     ({"lander_mass_kg": None}, r"lander_mass_kg must be a number in \(0, inf\); got None"),
     ({"gravity_m_s2": None}, "gravity_m_s2 must be a number"),
+    ({"gravity_m_s2": np.array([1.0])}, "gravity must be a positive number"),
+    ({"gravity_m_s2": 1j}, "gravity must be a positive number"),
     ({"lander_mass_kg": "x"}, "lander_mass_kg"), ({"lander_mass_kg": -1.0}, "lander_mass_kg"),
     ({"lander_mass_kg": (1.0, 2.0, 3.0)}, "lander_mass_kg"),
     ({"lander_mass_kg": {"choices": []}}, "choices"), ({"params": 3}, r"options\['params'\]"),

@@ -85,6 +85,10 @@ def resolve_gravity(value: float | str) -> float:
             raise ValueError(
                 f"gravity must be a positive number in m/s^2 or one of {names}; got {value!r}"
             ) from None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        names = ", ".join(GRAVITY_PRESETS)
+        raise ValueError(
+            f"gravity must be a positive number in m/s^2 or one of {names}; got {value!r}")
     return float(value)
 
 
