@@ -33,6 +33,14 @@ def test_bench_physics_reports_every_figure(capsys):
     # the timed drop is the core's default drop
     assert res["substeps_per_drop"] == round(res["duration_s"] / res["sim_dt"])
     assert res["threads"] >= 1 and res["cpu_count"] >= 1
+    for spring, friction in (("vrd", 0.0), ("linear", 0.0), ("vrd", 0.3)):
+        for n in (1, 1024):
+            key = f"planar_{spring}_mu{friction:g}_N{n}"
+            for suffix in ("_ns_per_lander_substep", "_one_third_ns_per_lander_substep",
+                           "_ratio_to_one_third"):
+                assert positive(res[key + suffix]), key + suffix
+    for key in ("planar_landing_s", "planar_reference_landing_s", "planar_speedup_vs_reference"):
+        assert positive(res[key])
 
 
 @pytest.mark.slow
