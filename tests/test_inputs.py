@@ -218,7 +218,8 @@ def test_an_action_of_the_wrong_kind_is_refused_naming_what_was_given(action, wh
 def test_the_vector_env_never_reshapes_an_action_batch(actions, what):
     venv = VRDLanderVectorEnv(3)
     venv.reset(seed=0)
-    with pytest.raises(ValueError, match=r"actions must be an array of shape \(3, 2\)") as info:
+    with pytest.raises(ValueError, match=r"actions must be a real array of shape \(3, 2\)") \
+            as info:
         venv.step(actions)
     assert re.search(what, str(info.value))
     wide = np.zeros((3, 4))

@@ -1,8 +1,8 @@
 """Tianshou's PPO on its own vector envs (DummyVectorEnv to train, SubprocVectorEnv to test).
 
 Tianshou refuses a replay buffer that holds a NaN (``MalformedBufferError``), infos included:
-it needs the env's info free of NaN (an episode's times that never happened, its undefined
-ratios).
+it takes the env because the info is free of NaN (an episode's times that never happened and
+its undefined ratios are ``inf``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from tianshou.algorithm import PPO  # noqa: E402
 from tianshou.algorithm.modelfree.reinforce import ProbabilisticActorPolicy  # noqa: E402
 from tianshou.algorithm.optim import AdamOptimizerFactory  # noqa: E402
 from tianshou.data import Collector, VectorReplayBuffer  # noqa: E402
-from tianshou.data.buffer.buffer_base import MalformedBufferError  # noqa: E402
 from tianshou.env import DummyVectorEnv, SubprocVectorEnv  # noqa: E402
 from tianshou.trainer import OnPolicyTrainerParams  # noqa: E402
 from tianshou.utils.net.common import Net  # noqa: E402
@@ -39,7 +38,6 @@ def gaussian(loc_scale: tuple[torch.Tensor, torch.Tensor]) -> Independent:
     return Independent(Normal(loc, scale), 1)
 
 
-@pytest.mark.xfail(strict=True, reason="NaN sentinel pending", raises=MalformedBufferError)
 def test_tianshou_ppo_on_its_vector_envs():
     """Two epochs of 512 steps on four envs in one process: the steps are taken, the networks
     move and stay finite, and the forked test envs' episodes end within the step limit with
