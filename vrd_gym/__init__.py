@@ -21,6 +21,8 @@ __version__ = "0.1.0"
 
 #: The Gymnasium id of the landing environment.
 ENV_ID = "vrd_gym/VRDLander-v0"
+#: The Gymnasium id of the planar (three-legged, sloping ground) landing environment.
+PLANAR_ENV_ID = "vrd_gym/VRDPlanarLander-v0"
 
 # Registered lazily by entry-point strings, so that importing the package stays cheap.
 if ENV_ID not in _gym.registry:
@@ -30,10 +32,18 @@ if ENV_ID not in _gym.registry:
         vector_entry_point="vrd_gym.envs.vector:VRDLanderVectorEnv",
         max_episode_steps=1500,  # = vrd_gym.envs._config.DEFAULT_MAX_EPISODE_STEPS
     )
+if PLANAR_ENV_ID not in _gym.registry:
+    _gym.register(
+        id=PLANAR_ENV_ID,
+        entry_point="vrd_gym.envs.planar.env:VRDPlanarLanderEnv",
+        vector_entry_point="vrd_gym.envs.planar.vector:VRDPlanarLanderVectorEnv",
+        max_episode_steps=1500,  # = vrd_gym.envs.planar.config.DEFAULT_PLANAR_MAX_EPISODE_STEPS
+    )
 
 __all__ = [
     "ENV_ID",
     "GRAVITY_PRESETS",
+    "PLANAR_ENV_ID",
     "SPRING_MODELS",
     "DropResult",
     "LanderBatch",

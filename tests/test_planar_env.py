@@ -1,0 +1,90 @@
+"""The planar lander's environment, vrd_gym/VRDPlanarLander-v0: the single environment."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vrd_gym
+from vrd_gym.envs.planar import PLANAR_DOMAINS, PlanarEnvConfig, VRDPlanarLanderEnv
+
+PASSIVE = np.full(4, -1.0, np.float32)
+
+
+def _episode(env, seed, actions=None, rng=None, options=None):
+    obs, _ = env.reset(seed=seed, options=options)
+    total = 0.0
+    observations = [obs]
+    while True:
+        a = actions if actions is not None else rng.uniform(-1.0, 1.0, 4).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        observations.append(obs)
+        total += r
+        if term or trunc:
+            return total, info, np.array(observations)
+
+
+def test_registered_and_runs_an_episode():
+    env = gym.make(vrd_gym.PLANAR_ENV_ID)
+    assert env.action_space.shape == (4,)
+    assert env.observation_space.shape == (16,)
+    total, info, obs = _episode(env, 0, PASSIVE)
+    assert obs.dtype == np.float32 and np.all(np.isfinite(obs))
+    assert info["episode_return"] == pytest.approx(total, abs=1e-9)
+    assert all(not (isinstance(v, float) and np.isnan(v)) for v in info.values())
+
+
+def test_the_return_is_minus_the_weighted_metrics():
+    env = VRDPlanarLanderEnv(domain="slopes")
+    rng = np.random.default_rng(3)
+    for seed in range(4):
+        total, info, _ = _episode(env, seed, rng=rng)
+        assert total == pytest.approx(-env.config.weighted_metrics(info), abs=1e-9)
+
+
+def test_seeding_repeats_the_episode():
+    env = VRDPlanarLanderEnv(domain="slopes")
+    a = _episode(env, 7, rng=np.random.default_rng(0))
+    b = _episode(env, 7, rng=np.random.default_rng(0))
+    assert a[0] == b[0]
+    np.testing.assert_array_equal(a[2], b[2])
+
+
+@pytest.mark.parametrize("domain", list(PLANAR_DOMAINS))
+def test_every_domain_resets(domain):
+    env = VRDPlanarLanderEnv(domain=domain)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        assert obs.shape == (16,) and np.all(np.isfinite(obs))
+
+
+def test_bad_arguments_are_one_line_value_errors():
+    for kwargs in ({"damper_time_constant": -1.0}, {"ratchet_delay": 2.0}, {"w_fail": -1},
+                   {"domain": "mars"}, {"domain": {"slope_deg": (0, 70)}},
+                   {"action_mode": "both"}, {"sensor_noise": -0.1}, {"departure_height": 0}):
+        with pytest.raises(ValueError) as exc:
+            PlanarEnvConfig(**kwargs)
+        assert "\n" not in str(exc.value)
+        assert next(iter(kwargs)) in str(exc.value) or "slope_deg" in str(exc.value)
+    env = VRDPlanarLanderEnv()
+    env.reset(seed=0)
+    for bad in (np.zeros(3), np.array([0, 0, np.nan, 0]), np.zeros(4, bool), "abcd"):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"domain": "slopes", "observe_params": True},
+                                    {"domain": "small-body", "render_mode": "rgb_array"}])
+def test_gymnasium_check_env_warnings_as_errors(kwargs):
+    from gymnasium.utils.env_checker import check_env
+
+    from vrd_gym.envs.render import display_available
+
+    env = gym.make(vrd_gym.PLANAR_ENV_ID, **kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=not display_available())
+    env.close()

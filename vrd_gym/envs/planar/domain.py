@@ -1,0 +1,264 @@
+"""Domains of the planar lander: which :class:`~vrd_gym.params_planar.PlanarLanderParams` an
+episode gets.
+
+The mechanism is the first environment's (:mod:`vrd_gym.envs.domain`): a domain maps parameter
+names to a value (fixed), a ``(low, high)`` pair (uniform) or ``{"choices": [...]}`` (a uniform
+choice), drawn with the environment's generator in a fixed order at every reset. The names are
+the flat ones of :meth:`PlanarLanderParams.from_flat`: the fields of the leg
+(:class:`~vrd_gym.params.LanderParams`: ``gravity_m_s2``, ``ground_friction``,
+``touchdown_velocity_m_s``, ...) and the planar lander's own (``slope_deg``,
+``touchdown_horizontal_velocity_m_s``, ``touchdown_pitch_deg``, ``touchdown_pitch_rate_deg_s``,
+``soil_model``, ``soil_restitution``, ...); leg fields are drawn first, in LanderParams' order, then
+the planar ones in PlanarLanderParams' order.
+
+The named domains (:data:`PLANAR_DOMAINS`) are documented in ``VRDPlanarLanderEnv``'s Starting
+State and in ``docs/planar_env.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from ...params import LanderParams
+from ...params_planar import SOIL_MODELS, PlanarLanderParams
+from ..domain import TABLE5_RANGES, DomainSpec, _convert, _Entry, reset_options
+
+__all__ = [
+    "LEG_FIELDS",
+    "PLANAR_DOMAINS",
+    "PLANAR_FIELDS",
+    "SLOPE_DESIGN_LIMIT_DEG",
+    "PlanarDomain",
+]
+
+#: The steepest slope the lander is designed for [deg], either way (leg 1 or legs 2-3
+#: downhill). Below the static tipping slope of the Table 2 lander with legs 2-3 downhill
+#: (21.3 deg, ``PlanarLanderParams.static_tipping_slope_rad("legs23")``) by a third, the margin
+#: landing requirements keep between the design slope and the static limit (the dynamic
+#: landing tips far earlier than the static limit).
+SLOPE_DESIGN_LIMIT_DEG = 15.0
+
+LEG_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(LanderParams))
+PLANAR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(PlanarLanderParams)
+                                       if f.name != "leg")
+_FIELD_ORDER = LEG_FIELDS + PLANAR_FIELDS
+
+_SLOPES: dict[str, Any] = {
+    "slope_deg": (-SLOPE_DESIGN_LIMIT_DEG, SLOPE_DESIGN_LIMIT_DEG),
+    "touchdown_horizontal_velocity_m_s": (-0.5, 0.5),
+    "touchdown_pitch_deg": (-10.0, 10.0),
+    "touchdown_pitch_rate_deg_s": (-30.0, 30.0),
+    # enough friction for the lander to stand on the steepest slope (tan 15 deg = 0.27)
+    "ground_friction": (0.3, 0.6),
+}
+
+#: Named domains of the planar lander: parameter -> value, (low, high) range or {"choices"}.
+PLANAR_DOMAINS: dict[str, dict[str, Any]] = {
+    # Table 2: the paper's landing, nothing drawn
+    "nominal": {},
+    # vertical and level on flat ground: the first environment's task (Table 5's ranges)
+    "flat": dict(TABLE5_RANGES),
+    "slopes": dict(_SLOPES),
+    # the Moon: its gravity, and a dissipative regolith (the plastic soil, restitution 0.2-0.5)
+    # with a regolith's friction (internal friction angles of 30-40 deg)
+    "lunar": {**_SLOPES, "gravity_m_s2": "moon", "soil_model": "plastic",
+              "soil_restitution": (0.2, 0.5), "ground_friction": (0.5, 0.8)},
+    # a comet or an asteroid: gravity 1e-4 to 1e-2 m/s^2 (67P and Ryugu near 2e-4 and 1e-4,
+    # Eros 6e-3), touchdown at 0.1-1 m/s (Philae's was 1 m/s), a slow horizontal drift, no
+    # pitch rate (the fall from release lasts minutes: a rate would spin the lander many turns)
+    "small-body": {
+        "gravity_m_s2": (1e-4, 1e-2),
+        "touchdown_velocity_m_s": (0.1, 1.0),
+        "slope_deg": (-SLOPE_DESIGN_LIMIT_DEG, SLOPE_DESIGN_LIMIT_DEG),
+        # (slow enough that the lander always approaches a slope: the normal speed at
+        # touchdown stays positive, 0.1 cos 15 - 0.1 sin 15 > 0)
+        "touchdown_horizontal_velocity_m_s": (-0.1, 0.1),
+        "touchdown_pitch_deg": (-10.0, 10.0),
+        "soil_model": "plastic",
+        "soil_restitution": (0.3, 0.9),
+        "ground_friction": (0.3, 0.6),
+    },
+}
+
+
+def _planar_convert(name: str, value: Any, where: str) -> Any:
+    if name == "soil_model":
+        if not isinstance(value, str) or value not in SOIL_MODELS:
+            raise ValueError(f"{where}[{name!r}] = {value!r} is not one of "
+                             f"{', '.join(SOIL_MODELS)}")
+        return value
+    if name == "soil_restitution" and value is None:
+        return None
+    return _convert(name, value, where)
+
+
+class _PlanarEntry(_Entry):
+    """A domain entry whose values are converted with the planar lander's names."""
+
+    def __init__(self, name: str, spec: Any, where: str):
+        if name in ("soil_model",) and isinstance(spec, str):
+            spec = _planar_convert(name, spec, where)
+            super().__init__("spring_model", spec, where)  # a string entry, kept as it is
+            self.name = name
+            return
+        if isinstance(spec, Mapping) and set(spec) == {"choices"} and name == "soil_model":
+            for v in spec["choices"] if isinstance(spec["choices"], (list, tuple)) else ():
+                _planar_convert(name, v, where)
+            super().__init__("spring_model", spec, where)
+            self.name = name
+            return
+        super().__init__(name, spec, where)
+
+
+def _parse(spec: Mapping[str, Any], where: str) -> dict[str, _Entry]:
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"{where} must be a mapping of PlanarLanderParams / LanderParams "
+                         f"fields; got {spec!r}")
+    unknown = [k for k in spec if k not in _FIELD_ORDER]
+    if unknown:
+        raise ValueError(
+            f"{where} has unknown parameter(s) {', '.join(map(repr, unknown))}; valid names are "
+            f"the fields of LanderParams and PlanarLanderParams: {', '.join(_FIELD_ORDER)}")
+    if "drop_height_m" in spec and "touchdown_velocity_m_s" in spec and \
+            spec["touchdown_velocity_m_s"] is not None:
+        raise ValueError(
+            f"{where} sets both drop_height_m and touchdown_velocity_m_s; give one of them")
+    return {name: _PlanarEntry(name, spec[name], where) for name in _FIELD_ORDER if name in spec}
+
+
+def _require_drop(p: PlanarLanderParams, where: str) -> None:
+    """ValueError unless the lander falls: the reward is normalised by the landing's best
+    possible deceleration v_n^2 / (2 Y), zero for a set-down at rest."""
+    if not p.leg.touchdown_speed_m_s > 0.0:
+        name = ("touchdown_velocity_m_s" if p.leg.touchdown_velocity_m_s is not None
+                else "drop_height_m")
+        raise ValueError(
+            f"{where}: {name} = {getattr(p.leg, name)!r} gives no drop (touchdown speed 0); the "
+            "environment's reward is normalised by the landing's best possible deceleration "
+            f"v^2/(2 Y), which needs one: valid range of {name} (0, ...]")
+
+
+class PlanarDomain:
+    """A validated domain over a base :class:`PlanarLanderParams` (see the module docstring).
+
+    The interface of :class:`vrd_gym.envs.Domain`: ``entries``, ``corners()``,
+    ``fixed_params``, ``random_parameters``, ``sample(rng, options)``. Every value and both ends
+    of every range are checked when the domain is built (a ValueError names the argument), and
+    so is the touchdown of every corner (``vrd_gym.physics.planar_model.touchdown``: a fall that
+    reaches the ground from above).
+    """
+
+    def __init__(self, spec: DomainSpec = "nominal", base: PlanarLanderParams | None = None,
+                 overrides: Mapping[str, Any] | None = None, where: str = "domain"):
+        if isinstance(spec, str):
+            if spec not in PLANAR_DOMAINS:
+                raise ValueError(
+                    f"{where} = {spec!r} is not a named domain; valid: "
+                    f"{', '.join(PLANAR_DOMAINS)} or a mapping of LanderParams / "
+                    "PlanarLanderParams fields to values, (low, high) ranges or {'choices': [...]}")
+            self.name = spec
+            spec = PLANAR_DOMAINS[spec]
+        else:
+            self.name = "custom"
+        self.base = PlanarLanderParams() if base is None else base
+        if not isinstance(self.base, PlanarLanderParams):
+            raise ValueError(f"params must be a PlanarLanderParams or None; got "
+                             f"{type(self.base).__name__}")
+        entries = _parse(spec, where)
+        if overrides:
+            extra = _parse(overrides, where)
+            if "drop_height_m" in extra:
+                entries.pop("touchdown_velocity_m_s", None)
+            if "touchdown_velocity_m_s" in extra:
+                entries.pop("drop_height_m", None)
+            entries.update(extra)
+        self.entries: dict[str, _Entry] = {n: entries[n] for n in _FIELD_ORDER if n in entries}
+        fixed = {n: e.value for n, e in self.entries.items() if e.kind == "fixed"}
+        self._fixed_base = self._make(self.base, fixed, where)
+        self._corners: list[tuple[str, PlanarLanderParams]] = [("", self._fixed_base)]
+        for name, entry in self.entries.items():
+            if entry.kind == "fixed":
+                continue
+            for value in entry.extremes():
+                label = f"{where}[{name!r}] = {value!r}"
+                self._corners.append((label, self._make(self._fixed_base, {name: value},
+                                                        f"{where}[{name!r}]")))
+
+    def corners(self) -> list[tuple[str, PlanarLanderParams]]:
+        """``("", fixed parameters)`` and, for each drawn parameter, its extremes on them."""
+        return list(self._corners)
+
+    @staticmethod
+    def _make(base: PlanarLanderParams, changes: dict[str, Any],
+              where: str) -> PlanarLanderParams:
+        leg = {k: v for k, v in changes.items() if k in LEG_FIELDS}
+        planar = {k: v for k, v in changes.items() if k not in LEG_FIELDS}
+        if "drop_height_m" in leg and "touchdown_velocity_m_s" not in leg:
+            leg["touchdown_velocity_m_s"] = None
+        if planar.get("soil_model") == "paper" and "soil_restitution" not in planar:
+            planar["soil_restitution"] = None
+        try:
+            p = base
+            if leg:
+                p = p.with_leg(**leg)
+            if planar:
+                p = p.replace(**planar)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        _require_drop(p, where)
+        return p
+
+    @property
+    def random_parameters(self) -> tuple[str, ...]:
+        return tuple(n for n, e in self.entries.items() if e.kind != "fixed")
+
+    @property
+    def fixed_params(self) -> PlanarLanderParams:
+        return self._fixed_base
+
+    def sample(self, rng: np.random.Generator,
+               options: Mapping[str, Any] | None = None) -> PlanarLanderParams:
+        """One episode's parameters; ``options`` (reset options) may hold ``"params"`` (a
+        complete PlanarLanderParams) and any field with a value, range or choices. The domain's
+        own draws are always made, so the generator advances alike with or without options."""
+        changes: dict[str, Any] = {}
+        for name, entry in self.entries.items():
+            if entry.kind != "fixed":
+                changes[name] = entry.draw(rng)
+        base = self._fixed_base
+        opts = reset_options(options)
+        if opts:
+            given = opts.pop("params", None)
+            if given is not None:
+                if not isinstance(given, PlanarLanderParams):
+                    raise ValueError(f"options['params'] must be a PlanarLanderParams; got "
+                                     f"{type(given).__name__}")
+                _require_drop(given, "options['params']")
+                base = given
+                changes = {}
+            if opts:
+                for name, entry in _parse(opts, "options").items():
+                    changes[name] = entry.draw(rng)
+                    if name == "drop_height_m":
+                        changes.pop("touchdown_velocity_m_s", None)
+                    elif name == "touchdown_velocity_m_s":
+                        changes.pop("drop_height_m", None)
+        if not changes:
+            return base
+        return self._make(base, changes, "options" if options else "domain")
+
+    def __repr__(self) -> str:
+        parts = []
+        for name, e in self.entries.items():
+            if e.kind == "range":
+                parts.append(f"{name}=({e.low:g}, {e.high:g})")
+            elif e.kind == "choice":
+                parts.append(f"{name}={list(e.choices)!r}")
+            else:
+                parts.append(f"{name}={e.value!r}")
+        return f"PlanarDomain({self.name}: {', '.join(parts) or 'Table 2'})"
+
