@@ -8,6 +8,8 @@ name, so that ``make test-fast`` (``-m "not slow and not training"``) stays quic
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 #: (test file, test name prefix or "" for every test of the file) -> markers.
@@ -23,3 +25,21 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             if item.path.name == filename and item.name.startswith(prefix):
                 for mark in marks:
                     item.add_marker(getattr(pytest.mark, mark))
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    """One small local Ray for every test that needs one (2 CPUs, no dashboard, a small object
+    store), shut down at the end of the session; skips without Ray."""
+    pytest.importorskip("ray")
+    import ray
+
+    from vrd_gym.benchmark.backend import init_ray
+
+    here = Path(__file__).resolve().parent
+    # the workers import the tests' own task functions and the repository's agents package
+    started = init_ray(num_cpus=2, object_store_memory=128 * 2**20,
+                       python_path=[str(here), str(here.parent)])
+    yield ray
+    if started is not None:
+        ray.shutdown()

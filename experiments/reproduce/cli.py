@@ -1,5 +1,5 @@
 """The command line: ``python -m experiments.reproduce [--quick] [--only ...] [--out DIR] [--json]
-[--sample-figures DIR]``."""
+[--sample-figures DIR] [--backend ray [--address ADDR]]``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from vrd_gym.benchmark.cli import add_backend_arguments, backend_from_args
+
+from .context import TASK_LANDINGS
 from .rollouts import DEFAULT_ROLLOUT_POLICIES
 from .runner import SECTIONS, run
 
@@ -46,11 +49,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                          + ",".join(DEFAULT_ROLLOUT_POLICIES) + " and every shipped agent)")
     ap.add_argument("--sample-figures", metavar="DIR", default=None,
                     help="also copy the README's sample figures into DIR")
+    add_backend_arguments(ap)
+    ap.add_argument("--task-landings", type=int, default=None, metavar="N",
+                    help=f"drops of one task of Figure 11's maps (default {TASK_LANDINGS}); "
+                         "the results do not depend on it")
     args = ap.parse_args(argv)
     sections = [s.strip() for s in args.only.split(",") if s.strip()]
     try:
-        result = run(sections or None, args.out, quick=args.quick, seed=args.seed,
-                     progress=not args.no_progress, policies=args.policies, argv=argv)
+        with backend_from_args(args) as backend:
+            result = run(sections or None, args.out, quick=args.quick, seed=args.seed,
+                         progress=not args.no_progress, policies=args.policies, argv=argv,
+                         backend=backend, task_landings=args.task_landings)
     except ValueError as exc:
         ap.error(str(exc))
     if args.sample_figures:

@@ -1,9 +1,10 @@
 """What every section shares: the run's settings, the comparisons with the paper and the context.
 
 A section reads the :class:`Settings` from the :class:`Context`, runs its simulations through
-it (``ctx.one``, ``ctx.metrics``), keeps computations other sections reuse in ``ctx.cache``,
-registers each number it puts beside the paper's with ``ctx.compare`` and writes its files with
-``ctx.save_fig`` and ``ctx.save_csv``.
+it (``ctx.one``, ``ctx.metrics``; a map's many drops with ``fan_out=True``, as tasks of the
+run's backend: this process, or Ray with ``--backend ray``), keeps computations other sections
+reuse in ``ctx.cache``, registers each number it puts beside the paper's with ``ctx.compare``
+and writes its files with ``ctx.save_fig`` and ``ctx.save_csv``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vrd_gym.benchmark.backend import Backend, LocalBackend
 from vrd_gym.params import LanderParams
 from vrd_gym.simulation import DEFAULT_SIM_DT, simulate_batch
 
@@ -24,6 +26,7 @@ from . import style
 
 __all__ = [
     "BASE",
+    "TASK_LANDINGS",
     "REASON_MODEL",
     "REASON_PAPER",
     "REASON_UNSTATED",
@@ -38,6 +41,10 @@ __all__ = [
 
 #: Table 2 with the model's defaults for what the paper does not give.
 BASE = LanderParams()
+
+#: Landings of one task of a map (one compiled batch); a map of Table 5's resolution is some
+#: seventy tasks. The results do not depend on it (each drop is its own row of the batch).
+TASK_LANDINGS = 512
 
 #: Relative deviation under which a number counts as reproduced.
 TOLERANCE = 0.02
@@ -214,6 +221,12 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
             w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
 
 
+def simulate_task(params: Sequence[LanderParams], sim_dt: float, duration_s: float) -> list:
+    """One task of a map: ``simulate_batch`` of its drops (a module-level function, so that a
+    Ray worker finds it by name)."""
+    return simulate_batch(list(params), sim_dt=sim_dt, duration_s=duration_s)
+
+
 # ============================================================================= context ==
 @dataclass
 class Context:
@@ -230,6 +243,8 @@ class Context:
     files: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     cache: dict[Any, Any] = field(default_factory=dict)  # computations sections share
+    backend: Backend = field(default_factory=LocalBackend)  # where the maps' tasks run
+    task_landings: int = TASK_LANDINGS  # landings of one task of a map
 
     def compare(self, *args: Any, **kwargs: Any) -> Comparison:
         c = Comparison(*args, **kwargs)
@@ -248,8 +263,25 @@ class Context:
 
     # -- simulations ------------------------------------------------------------------------
     def metrics(self, params: Sequence[LanderParams], duration_s: float,
-                advance: Callable[..., None] | None = None) -> list:
-        """simulate_batch in chunks (one compiled call per chunk)."""
+                advance: Callable[..., None] | None = None, *, fan_out: bool = False) -> list:
+        """simulate_batch in chunks (one compiled call per chunk). With ``fan_out`` the chunks
+        are :attr:`task_landings` drops, each a task of the run's backend (the same results,
+        whichever runs them)."""
+        if fan_out:
+            k = self.task_landings
+            tasks = [(list(params[i:i + k]), self.settings.sim_dt, duration_s)
+                     for i in range(0, len(params), k)]
+            sizes = [len(t[0]) for t in tasks]
+            shown = [0]
+
+            def progress(done: int, total: int) -> None:
+                if advance is not None:
+                    n = sum(sizes[:done])  # about: a task's size, the order they finish in
+                    advance(n - shown[0])
+                    shown[0] = n
+
+            parts = self.backend.map(simulate_task, tasks, progress=progress)
+            return [m for part in parts for m in part]
         out: list = []
         chunk = self.settings.chunk
         for i in range(0, len(params), chunk):

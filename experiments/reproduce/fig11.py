@@ -1,8 +1,9 @@
 """Figure 11: maps of the maximum deceleration over Table 5's lander mass x gravity and ground
 stiffness x friction, and the Discussion's statements about them (Sec 4.4, Sec 5).
 
-Batched drops of the reference drum at the reference drop H*. A point is not feasible (set to
-zero, as the paper does) where the leg passes its full stroke or the chassis reaches the ground.
+Batched drops of the reference drum at the reference drop H*, in tasks of the run's backend
+(``--backend ray``: Ray tasks). A point is not feasible (set to zero, as the paper does) where
+the leg passes its full stroke or the chassis reaches the ground.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def _map(ctx: Context, base: LanderParams, xname: str, yname: str, shape: tuple[
     xs, ys = grid(xname, shape[0]), grid(yname, shape[1])
     params = [base.replace(**{xname: float(x), yname: float(y)}) for y in ys for x in xs]
     with ctx.progress.task(description, len(params)) as adv:
-        ms = ctx.metrics(params, ctx.settings.map_duration_s, adv)
+        ms = ctx.metrics(params, ctx.settings.map_duration_s, adv, fan_out=True)
     shp = (len(ys), len(xs))
     return {
         "x": xs, "y": ys,

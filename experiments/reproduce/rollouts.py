@@ -2,8 +2,10 @@
 shipped agents) on five scenarios (time histories) and over the Table 5 grids (metric maps).
 
 Every call into vrd_gym's policies layer goes through the adapter block at the top of this
-module: :func:`rollout_policies` turns names into policies, :func:`run_landing` runs one landing.
-The rest of the section sees only :class:`Landing` records.
+module: :func:`rollout_policies` turns names into policies, :func:`run_landing` runs one landing,
+:func:`map_landings` the landings of a batch of grid points (one task of a map on the run's
+backend: this process, or Ray with ``--backend ray``). The rest of the section sees only
+:class:`Landing` records.
 """
 
 from __future__ import annotations
@@ -29,9 +31,11 @@ from .markdown import md_table, num
 __all__ = [
     "AGENTS_DIR",
     "DEFAULT_ROLLOUT_POLICIES",
+    "MAP_TASK_POINTS",
     "Landing",
     "compute",
     "describe",
+    "map_landings",
     "plot",
     "rollout_policies",
     "run_landing",
@@ -48,6 +52,9 @@ AGENTS_DIR = Path(__file__).resolve().parents[2] / "agents" / "pretrained"
 
 #: Seed of every rollout episode (nothing is drawn in them: the seed only fixes the env's reset).
 ROLLOUT_SEED = 0
+
+#: Grid points of one task of a rollouts map (one policy's landings, one after the other).
+MAP_TASK_POINTS = 16
 
 #: The last-step info entries kept for the rollouts' maps.
 _MAP_KEYS = ("peak_over_best", "peak_deceleration", "rebound_height", "bottomed_out", "crashed",
@@ -76,6 +83,14 @@ def run_landing(policy: Policy, env_kwargs: dict[str, Any], record: bool = False
     history = None if batch.histories is None else {
         k: v[:, 0] for k, v in batch.histories.items()}
     return Landing(batch.infos[0], history)
+
+
+def map_landings(policy: Policy, xname: str, yname: str,
+                 points: Sequence[tuple[float, float]]) -> list[dict[str, Any]]:
+    """The last-step infos of one landing of ``policy`` at each grid point ``(x, y)`` (the
+    environment's domain fixes both parameters): one task of a map."""
+    return [run_landing(policy, {"domain": {xname: float(x), yname: float(y)}}).info
+            for x, y in points]
 
 
 def rollout_policies(spec: str | Sequence[str] | None = None) -> tuple[list[Policy], list[str]]:
@@ -121,16 +136,30 @@ def _rollout_scenarios(ref: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     ]
 
 
-def _rollout_map(policy: Policy, xname: str, yname: str, xs: np.ndarray, ys: np.ndarray,
-                 advance: Callable[..., None]) -> dict[str, np.ndarray]:
-    """One landing per grid point (the domain fixes both parameters); arrays (len(ys), len(xs))."""
-    infos = []
-    for y in ys:
-        for x in xs:
-            infos.append(run_landing(policy, {"domain": {xname: float(x), yname: float(y)}}).info)
-            advance(1)
+def _rollout_maps(ctx: Context, policies: Sequence[Policy], xname: str, yname: str,
+                  xs: np.ndarray, ys: np.ndarray,
+                  advance: Callable[..., None]) -> dict[str, dict[str, np.ndarray]]:
+    """One landing per grid point and policy (the domain fixes both parameters), in tasks of
+    :data:`MAP_TASK_POINTS` points on the run's backend; arrays (len(ys), len(xs)) per
+    policy."""
+    points = [(float(x), float(y)) for y in ys for x in xs]
+    chunks = [points[i:i + MAP_TASK_POINTS] for i in range(0, len(points), MAP_TASK_POINTS)]
+    tasks = [(pol, xname, yname, c) for pol in policies for c in chunks]
+    shown = [0]
+
+    def progress(done: int, total: int) -> None:
+        n = round(done / total * len(points) * len(policies))  # about: the tasks' order
+        advance(n - shown[0])
+        shown[0] = n
+
+    infos = ctx.backend.map(map_landings, tasks, progress=progress)
     shp = (len(ys), len(xs))
-    return {k: np.array([float(i[k]) for i in infos]).reshape(shp) for k in _MAP_KEYS}
+    out = {}
+    for i, pol in enumerate(policies):
+        mine = [info for part in infos[i * len(chunks):(i + 1) * len(chunks)] for info in part]
+        out[pol.name] = {k: np.array([float(m[k]) for m in mine]).reshape(shp)
+                         for k in _MAP_KEYS}
+    return out
 
 
 def _safe_description(text: str) -> str:
@@ -179,11 +208,9 @@ def compute(ctx: Context) -> dict[str, Any]:
     for gname, _, xn, yn, _, _ in GRIDS:
         shape = shapes[gname]
         xs, ys = grid(xn, shape[0]), grid(yn, shape[1])
-        res: dict[str, dict[str, np.ndarray]] = {}
         with ctx.progress.task(f"rollouts: maps over {gname}",
                                len(xs) * len(ys) * len(policies)) as adv:
-            for pol in policies:
-                res[pol.name] = _rollout_map(pol, xn, yn, xs, ys, adv)
+            res = _rollout_maps(ctx, policies, xn, yn, xs, ys, adv)
         maps[gname] = {"xs": xs, "ys": ys, "res": res, "summary": {
             "shape": [len(xs), len(ys)], "x": xn, "y": yn,
             "policies": {p: {"mean_peak_over_best": _mean_ok(d, "peak_over_best"),

@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from vrd_gym.benchmark.backend import Backend, LocalBackend
 from vrd_gym.jsonsafe import json_safe
 
 from . import (
@@ -50,13 +51,18 @@ SECTIONS: tuple[str, ...] = tuple(SECTION_FUNCS)
 def run(sections: Sequence[str] | None = None, out: str | Path = "results/reproduction", *,
         quick: bool = False, seed: int = 1, progress: bool = True,
         policies: str | Sequence[str] | None = None,
-        argv: Sequence[str] = ()) -> dict[str, Any]:
+        argv: Sequence[str] = (), backend: Backend | None = None,
+        task_landings: int | None = None) -> dict[str, Any]:
     """Run the reproduction; returns the JSON-able result (also written to results.json).
 
     ``policies``: the rollouts section's policies (see
     :func:`~experiments.reproduce.rollouts.rollout_policies`; None for its default set);
-    resolved before any section runs, so that a bad name fails at once.
+    resolved before any section runs, so that a bad name fails at once. ``backend`` runs the
+    maps' tasks (Figure 11's, of ``task_landings`` drops each, and the rollouts'; this process
+    by default); the results do not depend on it.
     """
+    if task_landings is not None and task_landings < 1:
+        raise ValueError(f"--task-landings: must be at least 1; got {task_landings}")
     sections = list(SECTIONS if not sections else sections)
     unknown = [s for s in sections if s not in SECTIONS]
     if unknown:
@@ -68,7 +74,10 @@ def run(sections: Sequence[str] | None = None, out: str | Path = "results/reprod
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with Progress(progress) as prog:
-        ctx = Context(settings, out, prog, policies=pols, policy_notes=notes)
+        ctx = Context(settings, out, prog, policies=pols, policy_notes=notes,
+                      backend=backend or LocalBackend())
+        if task_landings is not None:
+            ctx.task_landings = int(task_landings)
         for name in sections:
             ts = time.perf_counter()
             SECTION_FUNCS[name](ctx)

@@ -7,6 +7,8 @@
     vrd-gym evaluate --json                           # one JSON object on stdout
     vrd-gym evaluate --out results                    # also CSV, a Markdown report, figures
     vrd-gym oracle --episodes 20                      # the suite's oracle, with statistics
+    vrd-gym evaluate --backend ray                    # the landings as tasks of a local Ray
+    vrd-gym oracle --backend ray --address auto       # the optimisations on a running cluster
 
 The options are added to a parser by :func:`add_arguments` (``python -m agents.evaluate`` uses
 them too) and run by :func:`run_from_args`, which raises ValueError naming the option of a bad
@@ -15,6 +17,7 @@ value before anything runs.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import sys
 import time
@@ -27,11 +30,55 @@ from ..jsonsafe import json_safe
 from ..policies import OraclePolicy, resolve_policies
 from ..policies.agent import DEFAULT_AGENTS_DIR
 from ..policies.oracle import DEFAULT_ORACLE_EPISODES, OracleSettings
+from .backend import BACKENDS, Backend, make_backend
 from .report import print_tables, to_json, write_report
-from .runner import evaluate, oracle_suite
+from .runner import TASK_EPISODES, evaluate, oracle_suite
 from .suite import DEFAULT_EPISODES, SUITES
 
-__all__ = ["add_arguments", "add_oracle_arguments", "run_from_args", "run_oracle_from_args"]
+__all__ = [
+    "add_arguments",
+    "add_backend_arguments",
+    "add_oracle_arguments",
+    "backend_from_args",
+    "check_backend_args",
+    "run_from_args",
+    "run_oracle_from_args",
+]
+
+
+def add_backend_arguments(parser: Any) -> None:
+    """``--backend``, ``--address`` and ``--num-cpus``: where the tasks run."""
+    parser.add_argument("--backend", default="local", choices=BACKENDS,
+                        help="run the tasks in this process (local, the default) or as Ray "
+                             "tasks (ray: a local Ray, or the cluster at --address)")
+    parser.add_argument("--address", metavar="ADDR",
+                        help="a running Ray cluster (auto, HOST:6379 or ray://HOST:10001) for "
+                             "--backend ray; default: start a local Ray")
+    parser.add_argument("--num-cpus", type=int, metavar="N",
+                        help="CPUs of a local Ray (default: the machine's)")
+
+
+def check_backend_args(args: Any) -> None:
+    """ValueError naming the option of a bad :func:`add_backend_arguments` value (before any
+    long run)."""
+    if args.address is not None and args.backend != "ray":
+        raise ValueError(f"--address: needs --backend ray; got --backend {args.backend}")
+    if args.num_cpus is not None and args.num_cpus < 1:
+        raise ValueError(f"--num-cpus: must be at least 1; got {args.num_cpus}")
+    if args.num_cpus is not None and args.backend != "ray":
+        raise ValueError(f"--num-cpus: needs --backend ray; got --backend {args.backend}")
+    if args.backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise ValueError("--backend: ray needs Ray: pip install 'vrd-gym[ray]'")
+
+
+def backend_from_args(args: Any) -> Backend:
+    """The backend the parsed :func:`add_backend_arguments` options name (checked with
+    :func:`check_backend_args`)."""
+    check_backend_args(args)
+    try:
+        return make_backend(args.backend, address=args.address, num_cpus=args.num_cpus)
+    except ImportError as exc:
+        raise ValueError(f"--backend: {exc}") from None
 
 
 def _env_argument(parser: Any) -> None:
@@ -59,6 +106,11 @@ def add_arguments(parser: Any) -> None:
                              "cached)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--out", metavar="DIR", help="write CSV, REPORT.md and figures here")
+    add_backend_arguments(parser)
+    parser.add_argument("--task-episodes", type=int, default=TASK_EPISODES, metavar="N",
+                        help="landings of one task (one batched rollout of a policy on a case; "
+                             f"default {TASK_EPISODES}); the results do not depend on the "
+                             "backend")
 
 
 def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
@@ -68,6 +120,9 @@ def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
         raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
     if args.oracle_episodes < 1:
         raise ValueError(f"--oracle-episodes: must be at least 1; got {args.oracle_episodes}")
+    if args.task_episodes < 1:
+        raise ValueError(f"--task-episodes: must be at least 1; got {args.task_episodes}")
+    check_backend_args(args)
     suite = SUITES[args.env]
     try:
         groups = suite.resolve(args.suite)
@@ -81,8 +136,10 @@ def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
         if p.kind == "oracle":
             p.max_episodes = args.oracle_episodes
     log = (lambda msg: print(msg, file=sys.stderr)) if args.json else None
-    ev = evaluate(policies, groups, suite=suite, episodes=args.episodes,
-                  record_nominal=args.out is not None, progress=log)
+    with backend_from_args(args) as backend:
+        ev = evaluate(policies, groups, suite=suite, episodes=args.episodes,
+                      record_nominal=args.out is not None, progress=log, backend=backend,
+                      task_episodes=args.task_episodes)
     if args.json:
         print(json.dumps(to_json(ev), allow_nan=False))
     else:
@@ -106,12 +163,14 @@ def add_oracle_arguments(parser: Any) -> None:
                         help="the leg's spring model (default vrd; linear for oracle-linear)")
     parser.add_argument("--no-cache", action="store_true", help="optimise again, store nothing")
     parser.add_argument("--json", metavar="FILE", help="write every landing's statistics here")
+    add_backend_arguments(parser)
 
 
 def run_oracle_from_args(args: Any) -> int:
     """The oracle of every landing of the suite, with its statistics (``vrd-gym oracle``)."""
     if args.episodes < 1:
         raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
+    check_backend_args(args)
     suite = SUITES[args.env]
     try:
         groups = suite.resolve(args.suite)
@@ -122,8 +181,10 @@ def run_oracle_from_args(args: Any) -> int:
     except ValueError as exc:
         raise ValueError(f"--spring: {exc}") from None
     t0 = time.perf_counter()
-    rows = oracle_suite(groups, suite=suite, episodes=args.episodes, settings=OracleSettings(),
-                        cache=not args.no_cache, oracle=oracle)
+    with backend_from_args(args) as backend:
+        rows = oracle_suite(groups, suite=suite, episodes=args.episodes,
+                            settings=OracleSettings(), cache=not args.no_cache, oracle=oracle,
+                            backend=backend)
     wall = time.perf_counter() - t0
     out: list[dict[str, Any]] = []
     for group, case, i, r in rows:

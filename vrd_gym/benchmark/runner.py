@@ -5,11 +5,20 @@ A randomised case runs ``episodes`` landings (seeds ``seed, seed + 1, ...``); a 
 case runs once; a policy with ``max_episodes`` (the oracle) runs at most that many (the first
 ones: the same seeds). Every result keeps its episodes' records, so that every comparison and
 every normalised score is over the same landings.
+
+The work is a list of tasks, each a batch of at most ``task_episodes`` consecutive landings of
+one policy on one case (one :func:`rollout`, a batched vector-environment call), run by a
+:mod:`~vrd_gym.benchmark.backend` (this process by default, or Ray) and joined back in the
+order of the seeds: every landing keeps its seed and every task is the same computation
+wherever it runs, so the per-episode records are the same arrays whichever backend runs the
+tasks (for the passive designs, the heuristics and the oracle whatever the split, too). The oracle's landings are optimised first, one task
+each (an optimisation is thousands of batched episodes), and the oracle then replays them.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -18,20 +27,33 @@ from typing import Any
 
 import numpy as np
 
+from ..envs import EnvConfig
 from ..params import LanderParams
-from ..policies import Policy, rollout
+from ..policies import Policy, Rollout, join_rollouts, rollout
 from ..policies.episodes import vector_env_class
 from ..policies.oracle import (
     DEFAULT_ORACLE_EPISODES,
     OraclePolicy,
     OracleResult,
     OracleSettings,
+    cache_dir,
+    oracle_key,
+    oracle_schedule,
     oracle_schedules,
 )
+from ..policies.oracle.cache import load, store
+from .backend import Backend, LocalBackend
 from .stats import EPISODE_FIELDS, normalised_score, return_gap, summarise
 from .suite import DEFAULT_EPISODES, SUITES, ScenarioGroup, Suite
 
-__all__ = ["Case", "Evaluation", "Result", "evaluate", "oracle_suite"]
+__all__ = ["TASK_EPISODES", "Case", "Evaluation", "Result", "evaluate", "oracle_results",
+           "oracle_suite"]
+
+#: Landings of one task of :func:`evaluate` (one rollout): the rollout's own batch, so that the
+#: tasks are the batches a single rollout of the case would run. A trained agent's network
+#: (torch) may round its last bits differently for a batch of another size (below 16 rows, as
+#: measured), so the split is part of a run's definition: every backend uses the same.
+TASK_EPISODES = 256
 
 
 @dataclass
@@ -142,6 +164,8 @@ def evaluate(
     episodes: int = DEFAULT_EPISODES,
     record_nominal: bool = False,
     progress: Callable[[str], None] | None = None,
+    backend: Backend | None = None,
+    task_episodes: int = TASK_EPISODES,
 ) -> Evaluation:
     """Run every policy on every scenario of ``groups`` (default: the whole ``suite``).
 
@@ -151,34 +175,65 @@ def evaluate(
     Every result then gets ``return_gap_to_oracle`` (against the suite's reference oracle
     where it ran; NaN elsewhere) and its normalised score (NaN where the oracle of the
     policy's leg did not run).
+
+    ``backend`` runs the tasks (:class:`~vrd_gym.benchmark.backend.LocalBackend` by default),
+    each at most ``task_episodes`` landings of one policy on one case; the results do not
+    depend on the backend (see :data:`TASK_EPISODES` for the split).
     """
     if episodes < 1:
         raise ValueError(f"episodes = {episodes!r} must be at least 1")
+    if task_episodes < 1:
+        raise ValueError(f"task_episodes = {task_episodes!r} must be at least 1")
     if isinstance(suite, str):
         if suite not in SUITES:
             raise ValueError(f"unknown suite {suite!r}; valid: {', '.join(SUITES)}")
         suite = SUITES[suite]
+    backend = backend or LocalBackend()
     groups = list(suite.groups.values()) if groups is None else list(groups)
     env_class = vector_env_class(suite.env_id)
     t0 = time.perf_counter()
     ev = Evaluation([], groups, episodes, 0.0, suite)
+
+    def n_of(policy: Policy, sc: Any) -> int:
+        n = episodes if sc.randomised else 1
+        return n if policy.max_episodes is None else min(n, int(policy.max_episodes))
+
+    # the oracles' landings first, one task each; the oracle then replays them
     for policy in policies:
+        if isinstance(policy, OraclePolicy):
+            cases = [(sc.config, sc.seed, n_of(policy, sc)) for g in groups
+                     for sc in g.scenarios]
+            _prepare_oracle(policy, cases, env_class, backend, progress)
+    # one task per batch of landings of a policy on a case: (policy, case) -> its tasks' slots
+    tasks: list[tuple[Any, ...]] = []
+    slots: dict[tuple[int, str, str], list[int]] = {}
+    for pi, policy in enumerate(policies):
         for group in groups:
-            if progress is not None:
-                progress(f"{policy.name} on {group.name}")
+            for sc in group.scenarios:
+                n = n_of(policy, sc)
+                record = record_nominal and group.name == "nominal"
+                for start in range(0, n, task_episodes):
+                    slots.setdefault((pi, group.name, sc.name), []).append(len(tasks))
+                    tasks.append((policy, sc.config, sc.seed + start,
+                                  min(task_episodes, n - start), env_class, record))
+    if progress is not None:
+        progress(f"{len(tasks)} tasks of at most {task_episodes} landings on the "
+                 f"{backend.name} backend")
+    runs = backend.map(_rollout_task, tasks,
+                       progress=None if progress is None else
+                       (lambda done, total: progress(f"{done}/{total} tasks done")))
+    for pi, policy in enumerate(policies):
+        for group in groups:
             cases: list[Case] = []
             legs: list[str] = []
             for sc in group.scenarios:
-                n = episodes if sc.randomised else 1
-                if policy.max_episodes is not None:
-                    n = min(n, int(policy.max_episodes))
-                record = record_nominal and group.name == "nominal"
-                run = rollout(policy, scenario=sc, n_episodes=n, env=env_class, record=record)
+                run = join_rollouts([runs[i] for i in slots[(pi, group.name, sc.name)]])
+                n = len(run)
                 config = policy.env_config(sc.config)
                 records = suite.records(run.infos, config)
                 cases.append(Case(sc.name, n, summarise(records), records))
                 legs.extend(suite.leg_of(p) for p in run.params)
-                if record and run.histories is not None:
+                if record_nominal and group.name == "nominal" and run.histories is not None:
                     ev.histories[policy.name] = {k: v[:, 0] for k, v in run.histories.items()}
                     params = run.params[0]
                     if isinstance(params, LanderParams):
@@ -193,6 +248,79 @@ def evaluate(
     _add_normalised_scores(ev)
     ev.wall_time_s = time.perf_counter() - t0
     return ev
+
+
+def _rollout_task(policy: Policy, config: EnvConfig, seed: int, n: int, env_class: type,
+                  record: bool) -> Rollout:
+    """One task of :func:`evaluate`: ``n`` landings of ``policy`` from ``seed`` on."""
+    return rollout(policy, config, seed=seed, n_episodes=n, env=env_class, record=record)
+
+
+def _prepare_oracle(policy: OraclePolicy, cases: Sequence[tuple[EnvConfig, int, int]],
+                    env_class: type, backend: Backend,
+                    progress: Callable[[str], None] | None) -> None:
+    """Optimise (or load) the oracle's schedules of the landings ``(config, seed, n)`` on
+    ``backend`` and keep them in the policy, which then replays them."""
+    jobs = []
+    for config, seed, n in cases:
+        cfg = policy.env_config(config)
+        jobs += [(p, cfg) for p in _landings(env_class, cfg, seed, n)]
+    if progress is not None:
+        progress(f"{policy.name}: {len(jobs)} landings")
+    policy.remember(oracle_results(jobs, policy.settings, cache=policy.cache,
+                                   backend=backend, progress=policy.progress,
+                                   label=policy.name))
+
+
+def _landings(env_class: type, config: EnvConfig, seed: int, n: int) -> list[Any]:
+    """The parameters of the landings ``seed, ..., seed + n - 1`` of a case (the draws of the
+    benchmark's episodes)."""
+    venv = env_class(n, config=config, parallel=False)
+    venv.reset(seed=seed)
+    params = list(venv.params)
+    venv.close()
+    return params
+
+
+def oracle_results(
+    jobs: Sequence[tuple[LanderParams, EnvConfig | None]],
+    settings: OracleSettings | None = None,
+    *,
+    cache: bool | str | Path = True,
+    backend: Backend | None = None,
+    progress: bool = True,
+    label: str = "oracle",
+) -> list[OracleResult]:
+    """The oracle's results of the landings ``(params, config)`` of ``jobs`` (as
+    :func:`~vrd_gym.policies.oracle.oracle_schedules`, identical landings once): from the
+    cache where there, else optimised on ``backend``, one task per landing, and stored in this
+    process's cache. The results do not depend on the backend."""
+    settings = settings or OracleSettings()
+    if backend is None or isinstance(backend, LocalBackend):
+        return oracle_schedules(jobs, settings, cache=cache, progress=progress, label=label)
+    keys = [oracle_key(p, c, settings) for p, c in jobs]
+    unique: dict[str, tuple[LanderParams, EnvConfig | None]] = {}
+    for k, job in zip(keys, jobs, strict=True):
+        unique.setdefault(k, job)
+    folder = None if cache is False else (cache_dir() if cache is True else Path(cache))
+    done: dict[str, OracleResult] = {}
+    for k in unique:
+        hit = load(folder / f"{k}.json", k) if folder is not None else None
+        if hit is not None:
+            done[k] = hit
+    todo = [k for k in unique if k not in done]
+    report = None
+    if progress and todo:
+        def report(n: int, total: int) -> None:
+            print(f"{label}: {n}/{total} landings optimised ({backend.name} backend)",
+                  file=sys.stderr)
+    solved = backend.map(_optimise_task, [(*unique[k], settings) for k in todo],
+                         progress=report)
+    for k, result in zip(todo, solved, strict=True):
+        if folder is not None:
+            store(folder / f"{k}.json", result)
+        done[k] = result
+    return [done[k] for k in keys]
 
 
 def _paired(a: Result, b: Result) -> tuple[np.ndarray, np.ndarray]:
@@ -270,6 +398,12 @@ def _add_normalised_scores(ev: Evaluation) -> None:
         r.normalised_episodes = int(rr.size)
 
 
+def _optimise_task(params: LanderParams, config: EnvConfig | None,
+                   settings: OracleSettings) -> OracleResult:
+    """One task of :func:`oracle_results`: one landing's optimisation (stored by the caller)."""
+    return oracle_schedule(params, config, settings, cache=False)
+
+
 def oracle_suite(
     groups: Iterable[ScenarioGroup] | None = None,
     *,
@@ -279,11 +413,13 @@ def oracle_suite(
     cache: bool | str | Path = True,
     progress: bool = True,
     oracle: OraclePolicy | None = None,
+    backend: Backend | None = None,
 ) -> list[tuple[str, str, int, OracleResult]]:
     """The oracle of every landing of the suite (or of ``groups``): ``episodes`` landings of a
     randomised scenario (its first ones), one of a deterministic scenario. Returns ``(group,
     case, episode index, result)`` per landing. ``oracle`` chooses the leg (the VRD's by
-    default)."""
+    default); ``backend`` runs the optimisations (one task per landing; the results do not
+    depend on it)."""
     if episodes < 1:
         raise ValueError(f"episodes = {episodes!r} must be at least 1")
     if isinstance(suite, str):
@@ -297,12 +433,10 @@ def oracle_suite(
         for sc in group.scenarios:
             n = episodes if sc.randomised else 1
             config = oracle.env_config(sc.config)
-            venv = env_class(n, config=config, parallel=False)
-            venv.reset(seed=sc.seed)  # the same draws as the benchmark's episodes
-            for i, p in enumerate(venv.params):
+            # the same draws as the benchmark's episodes
+            for i, p in enumerate(_landings(env_class, config, sc.seed, n)):
                 labels.append((group.name, sc.name, i))
                 jobs.append((p, config))
-            venv.close()
-    results = oracle_schedules(jobs, settings, cache=cache, progress=progress,
-                               label=f"{oracle.name} suite")
+    results = oracle_results(jobs, settings, cache=cache, backend=backend, progress=progress,
+                             label=f"{oracle.name} suite")
     return [(*lab, r) for lab, r in zip(labels, results, strict=True)]

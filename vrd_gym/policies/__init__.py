@@ -17,7 +17,7 @@
 
 from .agent import AgentPolicy, load_agent, shipped_agents
 from .base import ConstantPolicy, Policy
-from .episodes import Rollout, rollout
+from .episodes import Rollout, join_rollouts, rollout
 from .heuristics import ConstantForce, HeuristicPolicy, RatchetAtInversion, Skyhook
 from .oracle import OraclePolicy, OracleSettings
 from .passive import PassiveBaseline, passive_name
@@ -46,6 +46,7 @@ __all__ = [
     "RatchetAtInversion",
     "Rollout",
     "Skyhook",
+    "join_rollouts",
     "load_agent",
     "make_policy",
     "passive_name",

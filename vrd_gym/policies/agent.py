@@ -10,6 +10,7 @@ rest of the package runs without them.
 
 from __future__ import annotations
 
+import io
 import json
 import pickle
 import zipfile
@@ -95,6 +96,34 @@ class AgentPolicy(Policy):
             held = self._held = np.asarray(action, dtype=np.float64)
         self._step += 1
         return held.copy()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The policy as data another process can load (a Ray task's worker): the model as
+        stable-baselines3 saves it, the normaliser as its pickle (bit for bit the same
+        actions)."""
+        state = dict(self.__dict__)
+        buf = io.BytesIO()
+        self.model.save(buf)
+        state["model"] = (type(self.model), buf.getvalue())
+        if self.normalizer is not None:
+            # a VecNormalize that was loaded from its file lacks what its own pickling
+            # removes: pickle a copy that has them
+            norm = object.__new__(type(self.normalizer))
+            norm.__dict__.update({"venv": None, "class_attributes": {}, "returns": None,
+                                  **self.normalizer.__dict__})
+            state["normalizer"] = pickle.dumps(norm)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # torch and stable-baselines3 (the train extra) are needed to load an agent
+        import torch  # noqa: PLC0415
+
+        torch.set_num_threads(1)  # inference on small batches: threads only add overhead
+        cls, blob = state["model"]
+        state = {**state, "model": cls.load(io.BytesIO(blob), device="cpu")}
+        if state.get("normalizer") is not None:
+            state["normalizer"] = pickle.loads(state["normalizer"])  # noqa: S301 - our own
+        self.__dict__.update(state)
 
     def _stacked(self, o: np.ndarray) -> np.ndarray:
         d = o.shape[-1]

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike
 from ..envs import EnvConfig, VRDLanderVectorEnv
 from .base import Policy
 
-__all__ = ["Rollout", "ScenarioLike", "rollout", "vector_env_class"]
+__all__ = ["Rollout", "ScenarioLike", "join_rollouts", "rollout", "vector_env_class"]
 
 
 class ScenarioLike(Protocol):
@@ -289,6 +289,33 @@ def _run_batch(venv: Any, pol: Policy | None, schedule: np.ndarray | None, m: in
             finished += int(ended.sum())
             done |= ended
     return _Batch(infos, batch_params, sums, lengths, actions, hist)  # type: ignore[arg-type]
+
+
+def join_rollouts(parts: Sequence[Rollout]) -> Rollout:
+    """Rollouts of consecutive seeds as one (``rollout(..., n_episodes=a + b, seed=s)`` is the
+    join of the rollouts of ``a`` episodes from ``s`` and ``b`` from ``s + a``): the episodes
+    in order; the actions and histories padded with NaN to the longest part."""
+    if not parts:
+        raise ValueError("join_rollouts needs at least one rollout")
+    if len(parts) == 1:
+        return parts[0]
+    out = Rollout([i for p in parts for i in p.infos], [x for p in parts for x in p.params],
+                  np.concatenate([p.returns for p in parts]),
+                  np.concatenate([p.reward_sums for p in parts]),
+                  np.concatenate([p.lengths for p in parts]))
+    actions = [p.actions for p in parts]
+    if all(a is not None for a in actions):
+        steps = max(a.shape[1] for a in actions)  # type: ignore[union-attr]
+        out.actions = np.concatenate([
+            np.pad(a, ((0, 0), (0, steps - a.shape[1]), (0, 0)), constant_values=np.nan)
+            for a in actions])  # type: ignore[union-attr]
+    histories = [p.histories for p in parts]
+    if all(h is not None for h in histories):
+        rows = max(len(h["reward"]) for h in histories)  # type: ignore[index]
+        out.histories = {key: np.concatenate([
+            np.pad(h[key], ((0, rows - len(h[key])), (0, 0)), constant_values=np.nan)
+            for h in histories], axis=1) for key in histories[0]}  # type: ignore[index,union-attr]
+    return out
 
 
 def _pad(rows: list[np.ndarray], length: int) -> np.ndarray:

@@ -214,9 +214,11 @@ def oracle_schedules(
     cache: bool | str | Path = True,
     progress: bool = True,
     label: str = "oracle",
+    known: Mapping[str, OracleResult] | None = None,
 ) -> list[OracleResult]:
     """:func:`oracle_schedule` for each ``(params, config)`` of ``jobs`` (identical landings
-    once), with a progress bar over the landings still to optimise."""
+    once), with a progress bar over the landings still to optimise. ``known``: results
+    already at hand, by key (:func:`oracle_key`), looked up before the cache."""
     settings = settings or OracleSettings()
     envs = [oracle_env(c) for _, c in jobs]
     keys = [landing_key(p, e, settings) for (p, _), e in zip(jobs, envs, strict=True)]
@@ -227,7 +229,9 @@ def oracle_schedules(
     done: dict[str, OracleResult] = {}
     todo = []
     for k in unique:
-        hit = load(folder / f"{k}.json", k) if folder is not None else None
+        hit = known.get(k) if known is not None else None
+        if hit is None and folder is not None:
+            hit = load(folder / f"{k}.json", k)
         if hit is not None:
             done[k] = hit
         else:

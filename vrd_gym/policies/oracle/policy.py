@@ -69,6 +69,7 @@ class OraclePolicy(Policy):
             "c_max": float(c_max), "ctrl_dt": float(ctrl_dt)}
         oracle_env(EnvConfig(**self._env))  # a bad range fails here, not at the first episode
         self.results: list[OracleResult] = []
+        self._known: dict[str, OracleResult] = {}
         self._schedules: list[np.ndarray] = []
         self._k = 0
 
@@ -82,9 +83,15 @@ class OraclePolicy(Policy):
         config = self.env_config(config)
         self.results = oracle_schedules([(p, config) for p in params], self.settings,
                                         cache=self.cache, progress=self.progress,
-                                        label=self.name)
+                                        label=self.name, known=self._known)
         self._schedules = [r.actions for r in self.results]
         self._k = 0
+
+    def remember(self, results: Sequence[OracleResult]) -> None:
+        """Keep ``results`` in memory: :meth:`plan` takes a landing's schedule from them before
+        the cache or an optimisation (the benchmark optimises the landings of a run on its
+        backend first, then ships the policy with them to the tasks that replay them)."""
+        self._known.update({r.key: r for r in results})
 
     def reset(self, n: int = 1) -> None:
         self._k = 0
