@@ -1,8 +1,12 @@
-"""Train a stable-baselines3 agent (PPO or SAC) on the VRD lander.
+"""Train a stable-baselines3 agent (PPO, SAC, or any SB3 / sb3-contrib algorithm) on the VRD lander.
 
     python -m agents.train --algo ppo
     python -m agents.train --algo sac --timesteps 200000 --seed 3
     python -m agents.train --algo ppo --env-kwargs domain:nominal drop_height:0.5 --out runs/mine
+
+From Python, one run is a :class:`TrainConfig` and :func:`train` returns a :class:`TrainResult`
+(``train(TrainConfig("ppo", seed=1))``); the command line and the sweeps (``agents.sweep``,
+``vrd-gym sweep``) both go through it.
 
 The hyperparameters come from ``agents/hyperparams/{algo}.yml`` (or ``--config FILE``), in the
 format rl-zoo3 reads: one entry per environment id with ``n_envs``, ``n_timesteps``, ``policy``,
@@ -30,11 +34,13 @@ import argparse
 import ast
 import csv
 import json
+import math
 import platform
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,10 +51,13 @@ import vrd_gym
 from vrd_gym import ENV_ID
 from vrd_gym.benchmark import episode_records, summarise
 from vrd_gym.envs import EnvConfig
+from vrd_gym.jsonsafe import json_safe
 from vrd_gym.policies import AgentPolicy, rollout
+from vrd_gym.policies.agent import AGENT_ENV_KEYS
 from vrd_gym.sb3 import make_vec_env
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
+#: The algorithms with a hyperparameter file here (any other takes a file of its own).
 ALGOS = ("ppo", "sac")
 #: The evaluation during training uses seeds from here on, apart from the benchmark's.
 EVAL_SEED = 900_000
@@ -204,23 +213,27 @@ def action_repeat_wrapper(venv: Any, repeat: int) -> Any:
 
 
 def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: int,
-                      log_path: Path, verbose: int, action_repeat: int,
-                      frame_stack: int) -> Any:
+                      log_path: Path, verbose: int, action_repeat: int, frame_stack: int,
+                      rows: list[dict[str, float]], elapsed_s: float,
+                      on_evaluation: OnEvaluation | None, replay_buffer: bool) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415
 
     eval_config = EnvConfig(**eval_kwargs)
+    t0 = time.perf_counter() - elapsed_s  # a resumed run's clock goes on
 
     class LandingMetricsCallback(BaseCallback):
         """Every ``eval_freq`` steps, the deterministic policy on a fixed set of landings;
-        logs the paper's metrics (not only the return) and appends them to a CSV file."""
+        logs the paper's metrics (not only the return), appends them to a CSV file and hands
+        them, with a way to checkpoint the run, to ``on_evaluation``."""
 
         def __init__(self) -> None:
             super().__init__(verbose)
-            self.rows: list[dict[str, float]] = []
-            self._last = 0
+            self.rows = rows
+            self._last = int(rows[-1]["timesteps"]) if rows else -1
 
         def _on_training_start(self) -> None:
-            self._evaluate()
+            if self.num_timesteps != self._last:  # (a resumed run has this one)
+                self._evaluate()
 
         def _on_step(self) -> bool:
             if self.num_timesteps - self._last >= eval_freq:
@@ -239,7 +252,7 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
             m = summarise(episode_records(run.infos, policy.env_config(eval_config)))
             buf = self.model.ep_info_buffer
             train_return = (sum(e["r"] for e in buf) / len(buf)) if buf else float("nan")
-            row = {"timesteps": self.num_timesteps, "time_s": time.perf_counter() - T0,
+            row = {"timesteps": self.num_timesteps, "time_s": time.perf_counter() - t0,
                    "train_return_mean": train_return, **m}
             self.rows.append(row)
             for key, value in m.items():
@@ -252,99 +265,228 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
                 w = csv.DictWriter(fh, fieldnames=list(row))
                 w.writeheader()
                 w.writerows(self.rows)
+            if on_evaluation is not None:
+                on_evaluation(dict(row), lambda folder: save_checkpoint(
+                    self.model, self.rows, folder, replay_buffer=replay_buffer))
 
     return LandingMetricsCallback()
 
 
-T0 = time.perf_counter()
+#: ``on_evaluation(row, save)``: called after every periodic evaluation with its row (the
+#: metrics, ``timesteps`` and ``time_s``) and ``save(folder)``, which writes a checkpoint of the
+#: run there that ``train(..., resume=folder)`` continues from.
+OnEvaluation = Callable[[dict[str, float], Callable[[Path], None]], None]
 
 
-def train(
-    algo: str,
-    *,
-    config: str | Path | None = None,
-    timesteps: int | None = None,
-    seed: int = 0,
-    env_kwargs: dict[str, Any] | None = None,
-    n_envs: int | None = None,
-    out: str | Path | None = None,
-    log_dir: str | Path = "runs",
-    eval_freq: int | None = None,
-    eval_episodes: int = 100,
-    checkpoint_freq: int | None = None,
-    progress_bar: bool = True,
-    tensorboard: bool = True,
-    verbose: int = 0,
-    command: str | None = None,
-) -> Path:
-    """Train ``algo`` (``ppo`` or ``sac``) and save it; returns the output folder.
+# ------------------------------------------------------------------------ checkpoints --
+CHECKPOINT_STATE = "state.json"
 
-    Arguments mirror the command line: ``timesteps`` overrides the YAML's ``n_timesteps``,
-    ``env_kwargs`` update its ``env_kwargs``; ``eval_freq`` and ``checkpoint_freq`` count
-    environment steps (defaults: 20 and 4 evaluations / checkpoints per run).
+
+def save_checkpoint(model: Any, rows: Sequence[dict[str, float]], folder: str | Path, *,
+                    replay_buffer: bool = True) -> Path:
+    """A resumable checkpoint of a run in ``folder``: ``model.zip``, ``vecnormalize.pkl``, the
+    replay buffer of an off-policy algorithm (``replay_buffer.pkl``, unless
+    ``replay_buffer`` is False), and ``state.json`` (the timesteps, the evaluations so far)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    model.save(folder / "model.zip")
+    norm = model.get_vec_normalize_env()
+    if norm is not None:
+        norm.save(str(folder / "vecnormalize.pkl"))
+    if replay_buffer and getattr(model, "replay_buffer", None) is not None:
+        model.save_replay_buffer(folder / "replay_buffer.pkl")
+    state = {"timesteps": int(model.num_timesteps), "evaluations": list(rows),
+             "elapsed_s": float(rows[-1]["time_s"]) if rows else 0.0}
+    (folder / CHECKPOINT_STATE).write_text(json.dumps(json_safe(state), allow_nan=False))
+    return folder
+
+
+# --------------------------------------------------------------------------- training --
+@dataclass
+class TrainConfig:
+    """Everything that defines one training run (the command line's options as data).
+
+    ``algo`` is any stable-baselines3 or sb3-contrib algorithm for a continuous action space
+    (``ppo``, ``sac``, ``td3``, ``a2c``, ``ddpg``, ``tqc``, ``trpo``, ``ars``, ``crossq``, in
+    any case); ``hyperparams`` an rl-zoo3 entry (one environment id's mapping), else the one
+    of ``hyperparams_file`` (default ``hyperparams/ALGO.yml``); ``timesteps`` and ``n_envs``
+    override its ``n_timesteps`` and ``n_envs``, ``env_kwargs`` update its ``env_kwargs`` and
+    ``overrides`` its other keys. ``eval_freq`` and ``checkpoint_freq`` count the agent's
+    decisions (defaults: 20 evaluations and 4 checkpoints per run); ``eval_episodes`` seeded
+    landings of the training domain each (seeds from :data:`EVAL_SEED`).
+    """
+
+    algo: str
+    hyperparams: dict[str, Any] | None = None
+    hyperparams_file: str | Path | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+    timesteps: int | None = None
+    seed: int = 0
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    n_envs: int | None = None
+    out: str | Path | None = None
+    log_dir: str | Path = "runs"
+    eval_freq: int | None = None
+    eval_episodes: int = 100
+    checkpoint_freq: int | None = None
+    checkpoint_replay_buffer: bool = True
+    progress_bar: bool = True
+    tensorboard: bool = True
+    verbose: int = 0
+    command: str | None = None
+
+    def resolved_hyperparams(self) -> dict[str, Any]:
+        """The rl-zoo3 entry with the overrides applied (a copy)."""
+        if self.hyperparams is not None:
+            raw = dict(self.hyperparams)
+        else:
+            path = self.hyperparams_file or HYPERPARAMS_DIR / f"{self.algo.lower()}.yml"
+            if not Path(path).is_file():
+                raise ValueError(f"no hyperparameters for algo {self.algo!r}: {path} does not "
+                                 "exist (give a hyperparameter file)")
+            raw = load_hyperparams(path)
+        raw.update(self.overrides)
+        return raw
+
+
+@dataclass
+class TrainResult:
+    """What a run produced: its output folder (``model.zip``, ``vecnormalize.pkl``,
+    ``run.json``, ``evaluations.csv``, ``learning_curve.png``), its periodic evaluations, the
+    contents of ``run.json`` and the trained agent as a policy."""
+
+    out: Path
+    evaluations: list[dict[str, float]]
+    info: dict[str, Any]
+    policy: AgentPolicy
+
+    @property
+    def final_eval(self) -> dict[str, float] | None:
+        return self.evaluations[-1] if self.evaluations else None
+
+
+def algorithm_class(name: str) -> type:
+    """The stable-baselines3 or sb3-contrib algorithm called ``name`` (any case). Raises
+    ValueError for an unknown one and for those the evaluation cannot run (recurrent policies:
+    the agent's policy keeps no state)."""
+    # stable-baselines3 (the train extra) and sb3-contrib are optional dependencies
+    import stable_baselines3  # noqa: PLC0415
+    from stable_baselines3.common.base_class import BaseAlgorithm  # noqa: PLC0415
+
+    modules: list[Any] = [stable_baselines3]
+    try:
+        import sb3_contrib  # noqa: PLC0415
+    except ImportError:
+        pass
+    else:
+        modules.append(sb3_contrib)
+    found = {n.lower(): getattr(m, n) for m in modules for n in dir(m)
+             if isinstance(getattr(m, n), type) and issubclass(getattr(m, n), BaseAlgorithm)}
+    cls = found.get(name.lower())
+    if cls is None:
+        raise ValueError(f"algo = {name!r} is not a stable-baselines3 or sb3-contrib algorithm; "
+                         f"valid: {', '.join(sorted(found))}")
+    if cls.__name__.startswith("Recurrent"):
+        raise ValueError(f"algo = {name!r}: recurrent policies are not supported (the "
+                         "evaluation's agent policy keeps no state between steps)")
+    return cls
+
+
+def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
+          resume: str | Path | None = None) -> TrainResult:
+    """Train the run ``config`` defines and save it; returns what it produced.
+
+    ``on_evaluation(row, save)`` is called after every periodic evaluation (a sweep reports
+    the row and checkpoints the run with ``save(folder)``: :func:`save_checkpoint`).
+    ``resume``: a checkpoint folder (:func:`save_checkpoint`) to go on from: the model, its
+    normalisation statistics and replay buffer, the timesteps done and the evaluations so
+    far (the run goes on to the same budget; its random draws are not those an uninterrupted
+    run would have made).
     """
     import torch  # noqa: PLC0415
 
     torch.set_num_threads(1)  # more threads stall on small machines and gain nothing here
-    from stable_baselines3 import PPO, SAC  # noqa: PLC0415
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback  # noqa: PLC0415
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize  # noqa: PLC0415
 
-    global T0
-    T0 = time.perf_counter()
-    if algo not in ALGOS:
-        raise ValueError(f"algo = {algo!r} is not one of {', '.join(ALGOS)}")
-    config = Path(config) if config is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    raw = load_hyperparams(config)
+    t0 = time.perf_counter()
+    cfg = config
+    algo = cfg.algo.lower()
+    cls = algorithm_class(algo)
+    if cfg.eval_episodes < 1:
+        raise ValueError(f"eval_episodes = {cfg.eval_episodes!r} must be at least 1")
+    raw = cfg.resolved_hyperparams()
     hp = prepare(raw)
-    if timesteps is not None:
-        hp["n_timesteps"] = int(timesteps)
-    if n_envs is not None:
-        hp["n_envs"] = int(n_envs)
-    kwargs = {**hp["env_kwargs"], **(env_kwargs or {})}
+    if cfg.timesteps is not None:
+        if cfg.timesteps < 1:
+            raise ValueError(f"timesteps = {cfg.timesteps!r} must be at least 1")
+        hp["n_timesteps"] = int(cfg.timesteps)
+    if cfg.n_envs is not None:
+        if cfg.n_envs < 1:
+            raise ValueError(f"n_envs = {cfg.n_envs!r} must be at least 1")
+        hp["n_envs"] = int(cfg.n_envs)
+    kwargs = {**hp["env_kwargs"], **(cfg.env_kwargs or {})}
+    EnvConfig(**kwargs)  # a bad environment argument fails here, before anything is built
     total = hp["n_timesteps"]
+    seed = int(cfg.seed)
     run_name = f"{algo}_seed{seed}"
-    log_dir = Path(log_dir)
+    log_dir = Path(cfg.log_dir)
     run_dir = log_dir / run_name
     run_dir.mkdir(parents=True, exist_ok=True)
-    out = Path(out) if out is not None else run_dir / "final"
+    out = Path(cfg.out) if cfg.out is not None else run_dir / "final"
     out.mkdir(parents=True, exist_ok=True)
 
     venv = make_vec_env(hp["n_envs"], seed=seed, **kwargs)
     if hp["action_repeat"] > 1:
         venv = action_repeat_wrapper(venv, hp["action_repeat"])
-    if hp["normalize"] is not None:
+    resume = Path(resume) if resume is not None else None
+    rows: list[dict[str, float]] = []
+    elapsed = 0.0
+    if resume is not None:
+        state = json.loads((resume / CHECKPOINT_STATE).read_text())
+        rows = [{k: math.nan if v is None else v for k, v in r.items()}  # (NaN as null)
+                for r in state["evaluations"]]
+        elapsed = float(state.get("elapsed_s", 0.0))
+        if (resume / "vecnormalize.pkl").is_file():
+            venv = VecNormalize.load(str(resume / "vecnormalize.pkl"), venv)
+            venv.training = True
+    elif hp["normalize"] is not None:
         venv = VecNormalize(venv, **hp["normalize"])
     if hp["frame_stack"] > 1:  # after the normalisation, as rl-zoo3 does
         venv = VecFrameStack(venv, hp["frame_stack"])
-    cls = {"ppo": PPO, "sac": SAC}[algo]
-    model = cls(hp["policy"], venv, seed=seed, device="cpu", verbose=max(verbose - 1, 0),
-                tensorboard_log=str(log_dir / "tensorboard") if tensorboard else None,
-                **hp["algo_kwargs"])
+    tb = str(log_dir / "tensorboard") if cfg.tensorboard else None
+    if resume is not None:
+        model = cls.load(resume / "model.zip", env=venv, device="cpu", tensorboard_log=tb)
+        if (resume / "replay_buffer.pkl").is_file():
+            model.load_replay_buffer(resume / "replay_buffer.pkl")
+    else:
+        model = cls(hp["policy"], venv, seed=seed, device="cpu",
+                    verbose=max(cfg.verbose - 1, 0), tensorboard_log=tb, **hp["algo_kwargs"])
 
-    eval_every = eval_freq or max(total // 20, 1)
-    ckpt_every = checkpoint_freq or max(total // 4, 1)
+    eval_every = cfg.eval_freq or max(total // 20, 1)
+    ckpt_every = cfg.checkpoint_freq or max(total // 4, 1)
     callbacks = [
-        _metrics_callback(kwargs, eval_episodes, eval_every, run_dir / "evaluations.csv",
-                          verbose, hp["action_repeat"], hp["frame_stack"]),
+        _metrics_callback(kwargs, cfg.eval_episodes, eval_every, run_dir / "evaluations.csv",
+                          cfg.verbose, hp["action_repeat"], hp["frame_stack"], rows, elapsed,
+                          on_evaluation, cfg.checkpoint_replay_buffer),
         # CheckpointCallback counts calls (one per step of all n_envs landers).
         CheckpointCallback(max(ckpt_every // hp["n_envs"], 1), str(run_dir / "checkpoints"),
                            name_prefix=algo, save_vecnormalize=True),
     ]
-    model.learn(total, callback=CallbackList(callbacks), progress_bar=progress_bar,
-                tb_log_name=run_name)
-    wall = time.perf_counter() - T0
+    remaining = max(total - int(model.num_timesteps), 0)
+    model.learn(remaining, callback=CallbackList(callbacks), progress_bar=cfg.progress_bar,
+                tb_log_name=run_name, reset_num_timesteps=resume is None)
+    wall = elapsed + time.perf_counter() - t0
 
     model.save(out / "model.zip")
     norm = model.get_vec_normalize_env()
     if norm is not None:
         norm.save(str(out / "vecnormalize.pkl"))
-    rows = callbacks[0].rows
     (out / "evaluations.csv").write_text((run_dir / "evaluations.csv").read_text())
     info = {
         "algo": algo,
         "env_id": ENV_ID,
-        "command": command or f"python -m agents.train --algo {algo} --seed {seed}",
+        "command": cfg.command or f"python -m agents.train --algo {algo} --seed {seed}",
         "seed": seed,
         "timesteps": int(model.num_timesteps),
         "requested_timesteps": total,
@@ -353,18 +495,23 @@ def train(
         "action_repeat": hp["action_repeat"],
         "frame_stack": hp["frame_stack"],
         "env_steps": int(model.num_timesteps) * hp["action_repeat"],
-        "config": config.name,
+        "config": (Path(cfg.hyperparams_file).name if cfg.hyperparams_file is not None else
+                   "inline" if cfg.hyperparams is not None else f"{algo}.yml"),
         "hyperparams": raw,
         "env_kwargs": kwargs,
         "final_eval": rows[-1] if rows else None,
-        "eval": {"episodes": eval_episodes, "seed": EVAL_SEED, "every": eval_every},
+        "eval": {"episodes": cfg.eval_episodes, "seed": EVAL_SEED, "every": eval_every},
+        "resumed": resume is not None,
         "versions": _versions(),
     }
-    (out / "run.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
+    (out / "run.json").write_text(json.dumps(json_safe(info), indent=1, default=str) + "\n")
     plot_learning_curve(rows, out / "learning_curve.png", _curve_title(algo, seed, kwargs),
                         hp["action_repeat"])
+    policy = AgentPolicy(model, norm, name=run_name, description=f"{algo.upper()} ({out})",
+                         action_repeat=hp["action_repeat"], frame_stack=hp["frame_stack"],
+                         env_overrides={k: v for k, v in kwargs.items() if k in AGENT_ENV_KEYS})
     venv.close()
-    return out
+    return TrainResult(out, rows, info, policy)
 
 
 def _versions() -> dict[str, str]:
@@ -435,7 +582,9 @@ def _curve_title(algo: str, seed: int, env_kwargs: dict[str, Any]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m agents.train", description=__doc__.splitlines()[0])
-    parser.add_argument("--algo", choices=ALGOS, required=True)
+    parser.add_argument("--algo", required=True, metavar="ALGO",
+                        help="a stable-baselines3 or sb3-contrib algorithm: ppo, sac, td3, a2c, "
+                             "ddpg, tqc, trpo, ars, crossq")
     parser.add_argument("--config", metavar="FILE",
                         help="rl-zoo3-format YAML (default agents/hyperparams/ALGO.yml)")
     parser.add_argument("--timesteps", type=int, metavar="N", help="overrides n_timesteps")
@@ -456,16 +605,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         env_kwargs = parse_env_kwargs(args.env_kwargs)
+        algorithm_class(args.algo)
     except ValueError as exc:
         parser.error(str(exc))
     shown = list(sys.argv[1:] if argv is None else argv)
     command = "python -m agents.train " + " ".join(shlex.quote(a) for a in shown)
-    out = train(args.algo, config=args.config, timesteps=args.timesteps, seed=args.seed,
-                env_kwargs=env_kwargs, n_envs=args.n_envs, out=args.out, log_dir=args.log_dir,
-                eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-                checkpoint_freq=args.checkpoint_freq, progress_bar=not args.no_progress,
-                tensorboard=not args.no_tensorboard, verbose=args.verbose, command=command)
-    print(f"saved {out / 'model.zip'}")
+    config = TrainConfig(args.algo, hyperparams_file=args.config, timesteps=args.timesteps,
+                         seed=args.seed, env_kwargs=env_kwargs, n_envs=args.n_envs,
+                         out=args.out, log_dir=args.log_dir, eval_freq=args.eval_freq,
+                         eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+                         progress_bar=not args.no_progress, tensorboard=not args.no_tensorboard,
+                         verbose=args.verbose, command=command)
+    try:
+        result = train(config)
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(f"saved {result.out / 'model.zip'}")
     return 0
 
 

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from vrd_gym.benchmark.stats import normalised_score, paired_difference, verdict
+from vrd_gym.benchmark.stats import (
+    iqm,
+    iqm_interval,
+    normalised_score,
+    paired_difference,
+    verdict,
+)
 from vrd_gym.policies import (
     POLICY_GROUPS,
     REGISTRY,
@@ -55,6 +61,24 @@ def test_the_verdicts_follow_the_interval():
     assert d == 1.0 and math.isnan(lo) and math.isnan(hi)
     with pytest.raises(ValueError, match="equal-length"):
         paired_difference([1.0, 2.0], [1.0])
+
+
+def test_the_interquartile_mean_and_its_interval():
+    # the middle half of 8 runs: the 3rd to 6th values; one failed seed does not move it
+    runs = [-9.0, -8.8, -8.7, -8.6, -8.5, -8.4, -8.3, -30.0]
+    assert iqm(runs) == pytest.approx(np.mean([-8.8, -8.7, -8.6, -8.5]), rel=1e-12)
+    assert iqm([1.0, 2.0, 6.0]) == 3.0  # fewer than four: nothing is cut
+    assert math.isnan(iqm([]))
+    rng = np.random.default_rng(3)
+    x = rng.normal(2.0, 1.0, 40)
+    value, lo, hi = iqm_interval(x)
+    assert value == iqm(x) and lo < value < hi and lo < 2.0 < hi
+    assert iqm_interval(x) == (value, lo, hi)  # seeded
+    one = iqm_interval([4.0])
+    assert one[0] == 4.0 and math.isnan(one[1]) and math.isnan(one[2])
+    assert iqm_interval([1.0, 1.0, 1.0]) == (1.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="vector"):
+        iqm(np.zeros((2, 2)))
 
 
 def test_the_normalised_score_is_zero_for_the_passive_design_and_one_for_the_oracle():

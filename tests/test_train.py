@@ -79,15 +79,19 @@ def _small_config(tmp_path: Path, algo: str) -> Path:
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_train_save_load_evaluate(tmp_path, algo, capsys):
     sys.path.insert(0, str(ROOT))
-    from agents.train import train
+    from agents.train import TrainConfig, train
 
     from vrd_gym.benchmark import SUITE, evaluate
     from vrd_gym.cli import main
     from vrd_gym.policies import load_agent
 
-    out = train(algo, config=_small_config(tmp_path, algo), timesteps=2048, seed=1,
-                out=tmp_path / "final", log_dir=tmp_path / "runs", eval_freq=1024,
-                eval_episodes=4, progress_bar=False, verbose=0)
+    result = train(TrainConfig(algo, hyperparams_file=_small_config(tmp_path, algo),
+                               timesteps=2048, seed=1, out=tmp_path / "final",
+                               log_dir=tmp_path / "runs", eval_freq=1024, eval_episodes=4,
+                               progress_bar=False, verbose=0))
+    out = result.out
+    assert [r["timesteps"] for r in result.evaluations][0] == 0
+    assert result.final_eval == result.info["final_eval"]
     for name in ("model.zip", "vecnormalize.pkl", "run.json", "learning_curve.png",
                  "evaluations.csv"):
         assert (out / name).stat().st_size > 0, name
@@ -109,6 +113,64 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
     assert data["results"][0]["kind"] == "agent"
     assert data["results"][0]["metrics"]["return_mean"] == pytest.approx(
         ev.result(f"tiny-{algo}", "nominal").metrics["return_mean"])
+
+
+def test_algorithms_by_name():
+    sys.path.insert(0, str(ROOT))
+    from agents.train import TrainConfig, algorithm_class
+
+    assert algorithm_class("PPO").__name__ == "PPO"
+    assert algorithm_class("sac").__name__ == "SAC"
+    pytest.importorskip("sb3_contrib")
+    assert algorithm_class("tqc").__name__ == "TQC"
+    assert algorithm_class("CrossQ").__name__ == "CrossQ"
+    with pytest.raises(ValueError, match="algo = 'nope' is not a stable-baselines3"):
+        algorithm_class("nope")
+    with pytest.raises(ValueError, match="recurrent policies are not supported"):
+        algorithm_class("recurrentppo")
+    with pytest.raises(ValueError, match="no hyperparameters for algo 'tqc'"):
+        TrainConfig("tqc").resolved_hyperparams()
+    hp = TrainConfig("ppo", overrides={"gamma": 0.9}).resolved_hyperparams()
+    assert hp["gamma"] == 0.9 and hp["n_envs"] == 16
+
+
+@pytest.mark.training
+@pytest.mark.optional
+def test_a_run_checkpoints_and_resumes(tmp_path):
+    """The periodic evaluation hands out a checkpoint; a run resumed from it goes on to the
+    same budget with its evaluations so far (and a sb3-contrib algorithm trains too)."""
+    pytest.importorskip("sb3_contrib")
+    sys.path.insert(0, str(ROOT))
+    from agents.train import TrainConfig, train
+
+    hp = yaml.safe_load((HYPERPARAMS / "sac.yml").read_text())[ENV_ID]
+    hp.update(n_envs=2, learning_starts=64, buffer_size=2000, batch_size=32)
+    config = TrainConfig("tqc", hyperparams=hp, timesteps=256, seed=2, eval_freq=128,
+                         eval_episodes=2, out=tmp_path / "first", log_dir=tmp_path / "runs",
+                         progress_bar=False, tensorboard=False)
+    seen = []
+
+    def on_evaluation(row, save):
+        seen.append(row["timesteps"])
+        if row["timesteps"] == 128:
+            save(tmp_path / "ckpt")
+
+    first = train(config, on_evaluation=on_evaluation)
+    assert seen == [0, 128, 256] and first.info["timesteps"] == 256
+    assert {"model.zip", "vecnormalize.pkl", "replay_buffer.pkl", "state.json"} <= {
+        p.name for p in (tmp_path / "ckpt").iterdir()}
+    again = train(config.__class__(**{**config.__dict__, "out": tmp_path / "second"}),
+                  resume=tmp_path / "ckpt")
+    assert [r["timesteps"] for r in again.evaluations] == [0, 128, 256]
+    np.testing.assert_equal(again.evaluations[:2], first.evaluations[:2])  # from the checkpoint
+    assert again.info["timesteps"] == 256 and again.info["resumed"] is True
+    assert json.loads((tmp_path / "second" / "run.json").read_text())["algo"] == "tqc"
+    from vrd_gym.policies import load_agent, rollout
+
+    agent = load_agent(tmp_path / "second")  # an sb3-contrib model loads as any other
+    assert type(agent.model).__name__ == "TQC" and agent.name == "second"
+    np.testing.assert_array_equal(rollout(agent, n_episodes=2).returns,
+                                  rollout(again.policy, n_episodes=2).returns)
 
 
 @pytest.mark.optional

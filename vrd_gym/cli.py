@@ -2,12 +2,19 @@
 
 ``vrd-gym simulate`` runs one drop and summarises it; ``vrd-gym evaluate`` runs policies on the
 evaluation benchmark (:mod:`vrd_gym.benchmark`); ``vrd-gym oracle`` computes the oracle of every
-landing of the benchmark's suite (cached) and prints its statistics.
+landing of the benchmark's suite (cached) and prints its statistics; ``vrd-gym sweep`` runs a
+sweep of training runs on Ray Tune.
+
+The sweep is training, which sits above the library (``agents/`` of the repository, on top of
+stable-baselines3): the library does not import it. ``vrd-gym sweep`` hands its arguments to
+``agents.sweep`` when that package is importable (from a checkout's root, or with the checkout
+on ``PYTHONPATH``) and otherwise says so in one line.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -237,12 +244,37 @@ def _oracle(args: argparse.Namespace) -> int:
         raise _OptionError(str(exc)) from None
 
 
+def _add_sweep(sub) -> None:
+    # only listed here: its options are agents.sweep's, which parses them (see _sweep)
+    sub.add_parser("sweep", add_help=False,
+                   help="a sweep of training runs on Ray Tune (vrd-gym sweep CONFIG.yml "
+                        "[--address ADDR] [--resume]; needs the repository's agents package)")
+
+
+def _sweep(argv: Sequence[str]) -> int:
+    """``vrd-gym sweep ...``: ``agents.sweep.main`` (training is above the library: it is
+    imported here, when the repository's ``agents`` package is on the path)."""
+    try:
+        sweep = importlib.import_module("agents.sweep")
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("agents", "agents.sweep"):
+            raise
+        print("vrd-gym sweep: error: needs the repository's agents package (run it from the "
+              "root of a vrd-gym checkout, or put the checkout on PYTHONPATH)", file=sys.stderr)
+        return 2
+    return int(sweep.main(list(argv), prog="vrd-gym sweep"))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["sweep"]:
+        return _sweep(argv[1:])
     parser = _Parser(prog="vrd-gym", description="Soft landing with Variable Radius Drum legs.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_simulate(sub)
     _add_evaluate(sub)
     _add_oracle(sub)
+    _add_sweep(sub)
     args = parser.parse_args(argv)
     commands = {"simulate": _simulate, "evaluate": _evaluate, "oracle": _oracle}
     try:

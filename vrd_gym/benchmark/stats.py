@@ -14,6 +14,11 @@ passive design of the policy's own leg and 1 for the oracle of that leg, on the 
     score = (mean R_policy - mean R_passive) / (mean R_oracle - mean R_passive)
 
 over the episodes all three ran (the oracle's: the first ones of a randomised case).
+
+The interquartile mean (:func:`iqm`, :func:`iqm_interval`) summarises independent runs (the
+seeds of a training sweep): the mean of the middle half of the values (``scipy.stats.
+trim_mean`` cutting a quarter at each end), robust to one lucky or failed seed, with a
+bootstrap interval over the runs.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ __all__ = [
     "METRICS",
     "N_RESAMPLES",
     "episode_records",
+    "iqm",
+    "iqm_interval",
     "normalised_score",
     "paired_difference",
     "return_gap",
@@ -186,6 +193,27 @@ def normalised_score(returns: Sequence[float] | np.ndarray,
 
     value = float(score(r, p, o))
     lo, hi = _interval((r, p, o), score, value, seed)
+    return value, lo, hi
+
+
+def iqm(values: Sequence[float] | np.ndarray) -> float:
+    """The interquartile mean: the mean of the values left when a quarter is cut from each end
+    (``scipy.stats.trim_mean(values, 0.25)``; fewer than four values keep them all); NaN for
+    none."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"iqm needs a vector of values; got shape {x.shape}")
+    return float(sps.trim_mean(x, 0.25)) if x.size else math.nan
+
+
+def iqm_interval(values: Sequence[float] | np.ndarray,
+                 seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
+    """:func:`iqm` of independent runs and its bootstrap 95 % interval over the runs
+    (resampling the runs, BCa, seeded): ``(iqm, ci_low, ci_high)``; the interval is NaN for
+    fewer than two runs (and a point where the runs agree)."""
+    x = np.asarray(values, dtype=np.float64)
+    value = iqm(x)
+    lo, hi = _interval((x,), lambda s, axis: sps.trim_mean(s, 0.25, axis=axis), value, seed)
     return value, lo, hi
 
 

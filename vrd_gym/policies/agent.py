@@ -154,6 +154,12 @@ def _algo_of(model_path: Path) -> str:
                      "beside it")
 
 
+def _algorithm(module: Any, algo: str) -> type | None:
+    """The class of ``module`` whose name is ``algo`` in any case (``crossq``: ``CrossQ``)."""
+    names = {n.lower(): n for n in dir(module) if isinstance(getattr(module, n), type)}
+    return getattr(module, names[algo.lower()]) if algo.lower() in names else None
+
+
 def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     """A trained model as a policy: ``path`` is ``model.zip`` or a folder holding it.
 
@@ -173,9 +179,16 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     import stable_baselines3 as sb3  # noqa: PLC0415
 
     algo = _algo_of(model_path)
-    cls = getattr(sb3, algo.upper(), None)
+    cls = _algorithm(sb3, algo)
     if cls is None:
-        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3")
+        try:  # sb3-contrib's algorithms (TQC, TRPO, ARS, CrossQ), an optional dependency
+            import sb3_contrib  # noqa: PLC0415
+        except ImportError:
+            sb3_contrib = None
+        cls = _algorithm(sb3_contrib, algo) if sb3_contrib is not None else None
+    if cls is None:
+        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3 nor "
+                         "sb3-contrib")
     model = cls.load(str(model_path), device="cpu")
     norm = None
     norm_path = model_path.parent / "vecnormalize.pkl"
