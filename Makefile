@@ -1,11 +1,17 @@
 # Two entry points: `make test` and `make demo`. Both create .venv/ at the repository root if it
-# is missing and install the project into it.
+# is missing and install the project into it. `make test` also creates .venv-rllib/ (RLlib
+# pins its own Gymnasium, so it gets an environment of its own) and runs the RLlib tests there.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+RLLIB_VENV := .venv-rllib
+RLLIB_BIN := $(RLLIB_VENV)/bin
+RLLIB_STAMP := $(RLLIB_VENV)/.installed
+# in the RLlib environment: RLlib itself, and the environments on RLlib's Gymnasium
+RLLIB_TESTS := tests/rllib tests/test_env.py tests/test_vector_env.py tests/test_rollout.py
 
-.PHONY: test test-fast demo bench install warm clean
+.PHONY: test test-fast test-rllib rllib demo bench install warm clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -15,9 +21,23 @@ $(BIN)/python:
 # Then the compile cache is warmed, so that no test or run waits for numba's first compiles.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet "torch==2.13.0"
-	$(BIN)/python -m pip install --quiet -e ".[test,train,report]"
+	$(BIN)/python -m pip install --quiet -e ".[test,train,report,ray]"
 	$(BIN)/python -m vrd_gym.warmup
 	touch $(STAMP)
+
+$(RLLIB_BIN)/python:
+	$(PYTHON) -m venv $(RLLIB_VENV)
+	$(RLLIB_BIN)/python -m pip install --quiet --upgrade pip
+
+# The same order: torch's CPU build first, then the project with RLlib (and its Gymnasium);
+# the warm-up loads the compile cache .venv filled (the same numba) or fills it.
+$(RLLIB_STAMP): $(RLLIB_BIN)/python pyproject.toml
+	$(RLLIB_BIN)/python -m pip install --quiet "torch==2.13.0"
+	$(RLLIB_BIN)/python -m pip install --quiet -e ".[rllib]" "pytest>=8"
+	$(RLLIB_BIN)/python -m vrd_gym.warmup
+	touch $(RLLIB_STAMP)
+
+rllib: $(RLLIB_STAMP)
 
 install: $(STAMP)
 
@@ -25,8 +45,13 @@ install: $(STAMP)
 warm: $(STAMP)
 	$(BIN)/python -m vrd_gym.warmup
 
-test: $(STAMP)
+test: $(STAMP) $(RLLIB_STAMP)
 	$(BIN)/python -m pytest -q
+	$(RLLIB_BIN)/python -m pytest -q $(RLLIB_TESTS)
+
+# the RLlib tests alone
+test-rllib: $(RLLIB_STAMP)
+	$(RLLIB_BIN)/python -m pytest -q $(RLLIB_TESTS)
 
 # the quick tier for development: no slow study, no training
 test-fast: $(STAMP)
@@ -39,4 +64,4 @@ bench: $(STAMP)
 	$(BIN)/python -m experiments.bench_physics
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) $(RLLIB_VENV) results .pytest_cache
