@@ -1,4 +1,4 @@
-"""Smoke tests of the two speed benchmarks: they run end to end and report what they promise.
+"""Smoke tests of the speed benchmarks: they run end to end and report what they promise.
 
 Speed itself is never asserted here (the machines are noisy); the benchmarks print ratios
 against references measured in the same run.
@@ -53,3 +53,27 @@ def test_bench_env_reports_both_vector_timings(capsys):
     assert "steady state, after 20 steps" in out and "ratio threads" in out
     assert "with a busy process" in out
     assert f"{res['single']['ratio_10_substeps']:.2f}" in out
+
+
+@pytest.mark.slow
+@pytest.mark.optional
+def test_bench_scale_reports_both_wall_times_and_the_projection(ray_session):
+    from experiments import bench_scale
+
+    res = bench_scale.run("nominal", episodes=1, overhead_tasks=10, train_decisions=0,
+                          cores=100)
+    assert res["landings"] == 1 and res["identical"] is True
+    for key in ("local_wall_s", "ray_wall_s", "speedup", "landing_s_mean", "ray_start_s",
+                "overhead_per_task_s"):
+        assert positive(float(res[key])), key
+    assert res["ray_workers"] == 2  # the session's Ray
+    assert set(res["rollout_task_s"]) >= {"passive-vrd", "constant-force"}
+    b = res["projection"]["benchmark"]
+    assert b["oracle_tasks"] > 0 and b["rollout_tasks"] > 0 and b["policies"] >= 16
+    assert 0.0 < b["cluster_s"] < b["serial_s"] + res["ray_start_s"] + res["ray_first_tasks_s"]
+    assert "sweep" not in res["projection"]  # (no training measured)
+    text = bench_scale.report(res)
+    assert "identical results: yes" in text and "projection on 100 cores" in text
+    # the schedule: longest first, each task's overhead added
+    assert bench_scale._schedule([3.0, 1.0, 1.0, 1.0], 2, 0.0) == 3.0
+    assert bench_scale._schedule([1.0] * 4, 2, 0.5) == 3.0
