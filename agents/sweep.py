@@ -332,8 +332,12 @@ def _trainable(config: dict[str, Any]) -> None:
         resume = trial_dir / "resume"
         shutil.rmtree(resume, ignore_errors=True)
         checkpoint.to_directory(str(resume))
-        if not (resume / "state.json").is_file():  # the final model: nothing left to train
-            resume = None
+        if (resume / "benchmark.json").is_file():  # the final model: nothing left to do
+            info = json.loads((resume / "run.json").read_text())
+            bench = json.loads((resume / "benchmark.json").read_text())
+            final = {**_eval_metrics(info["final_eval"]), **_floats(bench), "done": True}
+            tune.report(final, checkpoint=tune.Checkpoint.from_directory(str(resume)))
+            return
     evaluations = int(options["evaluations"])
     cfg = TrainConfig(trial["algo"], hyperparams=trial["hyperparams"],
                       timesteps=trial["timesteps"], seed=trial["seed"],
@@ -361,9 +365,14 @@ def _trainable(config: dict[str, Any]) -> None:
 
 def _eval_metrics(row: Mapping[str, float]) -> dict[str, float]:
     out = {"timesteps": int(row["timesteps"]), "train_time_s": float(row["time_s"])}
-    out.update({f"eval/{k}": float(v) for k, v in row.items()
+    out.update({f"eval/{k}": v for k, v in _floats(row).items()
                 if k not in ("timesteps", "time_s")})
     return out
+
+
+def _floats(d: Mapping[str, Any]) -> dict[str, float]:
+    """Numbers as floats, a JSON null as NaN."""
+    return {k: math.nan if v is None else float(v) for k, v in d.items()}
 
 
 def _trial_name(trial: Any) -> str:
@@ -393,10 +402,12 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, address: str | None = None,
               num_cpus: int | None = None, resume: bool = False, timesteps: int | None = None,
-              verbose: int = 1) -> SweepResult:
-    """Run (or, with ``resume``, go on with) the sweep on Ray Tune, its experiment kept under
-    ``OUT/tune``; write ``OUT/sweep.json`` and ``OUT/trials.csv``. ``address``: a running
-    cluster (None: this process's Ray, else a local one of ``num_cpus`` CPUs)."""
+              storage: str | None = None, verbose: int = 1) -> SweepResult:
+    """Run (or, with ``resume``, go on with) the sweep on Ray Tune; write ``OUT/sweep.json``
+    and ``OUT/trials.csv``. ``address``: a running cluster (None: this process's Ray, else a
+    local one of ``num_cpus`` CPUs). ``storage``: where Tune keeps the experiment and the
+    checkpoints (its ``storage_path``: default ``OUT/tune``; on a cluster of several nodes a
+    folder every node sees, or a ``s3://``-style URI)."""
     # Ray Tune is an optional dependency (the ray extra): imported when a sweep runs
     from ray import tune  # noqa: PLC0415
 
@@ -406,23 +417,25 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, address: str | None = None,
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     t0 = time.perf_counter()
     out = Path(out).resolve()
-    storage = out / "tune"
-    exp_dir = storage / spec.name
+    storage = storage or str(out / "tune")
+    if "://" not in storage:
+        storage = str(Path(storage).resolve())
+    exp_dir = f"{storage.rstrip('/')}/{spec.name}"
     trials = expand(spec, timesteps=timesteps)
     options = {"episodes": spec.episodes, "evaluations": spec.evaluations,
                "groups": spec.groups, "group_episodes": spec.group_episodes,
                "replay_buffer": spec.replay_buffer, "tensorboard": spec.tensorboard}
-    exists = tune.Tuner.can_restore(str(exp_dir))
+    exists = tune.Tuner.can_restore(exp_dir)
     if resume and not exists:
-        raise SweepError(f"--resume: no sweep {spec.name!r} to go on with under {out}")
+        raise SweepError(f"--resume: no sweep {spec.name!r} to go on with in {storage}")
     if exists and not resume:
-        raise SweepError(f"--out: {out} already holds the sweep {spec.name!r}; --resume to go "
-                         "on with it, or another --out")
+        raise SweepError(f"--out: {storage} already holds the sweep {spec.name!r}; --resume "
+                         "to go on with it, or another --out")
     started = init_ray(address, num_cpus=num_cpus, python_path=[str(ROOT)])
     try:
         trainable = tune.with_resources(_trainable, {"cpu": spec.cpus_per_trial})
         if resume:
-            tuner = tune.Tuner.restore(str(exp_dir), trainable, resume_unfinished=True,
+            tuner = tune.Tuner.restore(exp_dir, trainable, resume_unfinished=True,
                                        resume_errored=True)
         else:
             out.mkdir(parents=True, exist_ok=True)
@@ -433,7 +446,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, address: str | None = None,
                     max_concurrent_trials=spec.max_concurrent_trials,
                     trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
                 run_config=tune.RunConfig(
-                    name=spec.name, storage_path=str(storage), verbose=verbose,
+                    name=spec.name, storage_path=storage, verbose=verbose,
                     # a failed trial is reported, never fatal to the others; --resume retries
                     failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
                     checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
@@ -603,6 +616,9 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR",
                    help="results folder (default runs/sweeps/NAME): sweep.json, trials.csv, "
                         "the Tune experiment")
+    p.add_argument("--storage", metavar="PATH|URI",
+                   help="where Tune keeps the experiment and checkpoints (default OUT/tune; on "
+                        "a cluster of several nodes a folder every node sees, or s3://...)")
     p.add_argument("--resume", action="store_true",
                    help="go on with the sweep in --out (unfinished and failed trials from "
                         "their last checkpoint)")
@@ -651,7 +667,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "vrd-gym sweep") -> int:
         with _quiet_stdout(args.json):
             result = run_sweep(spec, out, address=args.address, num_cpus=args.num_cpus,
                                resume=args.resume, timesteps=args.timesteps,
-                               verbose=0 if args.json else 1)
+                               storage=args.storage, verbose=0 if args.json else 1)
     except SweepError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -662,9 +678,18 @@ def main(argv: Sequence[str] | None = None, prog: str = "vrd-gym sweep") -> int:
     failed = sum(r["status"] != "done" for r in result.trials)
     if failed:
         print(f"{failed} of {len(result.trials)} trials did not finish (see the table); "
-              f"{shlex.join([*prog.split(), args.config, '--out', str(out), '--resume'])} "
+              f"{shlex.join([*prog.split(), *_given(args), '--resume'])} "
               "goes on with them", file=sys.stderr)
     return 0
+
+
+def _given(args: argparse.Namespace) -> list[str]:
+    """The options that name the sweep's place (for the --resume hint)."""
+    words = [args.config]
+    for name in ("out", "storage", "address"):
+        if getattr(args, name):
+            words += [f"--{name}", str(getattr(args, name))]
+    return words
 
 
 @contextlib.contextmanager

@@ -71,7 +71,9 @@ def _schedule(costs: Sequence[float], cores: int, overhead_s: float) -> float:
 
 
 def _train_rate(decisions: int) -> dict[str, float]:
-    """Decisions per second of one PPO trial (agents.train, the shipped hyperparameters)."""
+    """One PPO trial's speed (agents.train, the shipped hyperparameters): its set-up (the
+    environments, the model, the first evaluation) and its decisions per second after it
+    (between the first and the last periodic evaluation)."""
     sys.path.insert(0, str(ROOT))
     # the training scripts (agents/, beside experiments/ on top of the package), with the
     # stable-baselines3 they import
@@ -83,14 +85,19 @@ def _train_rate(decisions: int) -> dict[str, float]:
                                    eval_freq=decisions, eval_episodes=20, progress_bar=False,
                                    tensorboard=False))
         wall = time.perf_counter() - t0
-    done = int(result.info["timesteps"])
-    return {"decisions": done, "wall_s": wall, "decisions_per_s": done / wall}
+    first, last = result.evaluations[0], result.evaluations[-1]
+    done = int(last["timesteps"]) - int(first["timesteps"])
+    training = float(last["time_s"]) - float(first["time_s"])
+    return {"decisions": done, "wall_s": wall, "setup_s": wall - training,
+            "decisions_per_s": done / training}
 
 
 def run(group: str = "table5", episodes: int = DEFAULT_ORACLE_EPISODES,
         num_cpus: int | None = None, overhead_tasks: int = 200, train_decisions: int = 32768,
-        cores: int = 100, settings: OracleSettings | None = None) -> dict[str, Any]:
-    """Every measurement and the projection (see the module's docstring)."""
+        cores: int = 100, settings: OracleSettings | None = None,
+        policies: str = "all") -> dict[str, Any]:
+    """Every measurement and the projection (see the module's docstring); ``policies``: those
+    whose rollouts are timed (the projection counts them as the benchmark's)."""
     settings = settings or OracleSettings()
     res: dict[str, Any] = {"group": group, "episodes": episodes, "cores": cores}
 
@@ -105,6 +112,7 @@ def run(group: str = "table5", episodes: int = DEFAULT_ORACLE_EPISODES,
     res["local_wall_s"] = time.perf_counter() - t0
     res["landings"] = len(local)
     landing_s = [r.wall_time_s for r in local]
+    res["landing_s"] = landing_s
     res["landing_s_mean"] = statistics.fmean(landing_s)
     res["landing_s_max"] = max(landing_s)
 
@@ -141,9 +149,8 @@ def run(group: str = "table5", episodes: int = DEFAULT_ORACLE_EPISODES,
 
     # 3. the benchmark's rollouts of a task of the group (every policy but the oracles)
     agents_dir = ROOT / "agents" / "pretrained"
-    policies = resolve_policies("all", agents_dir)
     per_policy: dict[str, float] = {}
-    for p in policies:
+    for p in resolve_policies(policies, agents_dir):
         t0 = time.perf_counter()
         evaluate([p], [SUITE[group]], episodes=DEFAULT_EPISODES)
         per_policy[p.name] = time.perf_counter() - t0
@@ -163,13 +170,15 @@ def project(res: dict[str, Any], cores: int) -> dict[str, Any]:
     per-task costs measured in ``res``."""
     overhead = res["overhead_per_task_s"]
     out: dict[str, Any] = {}
-    # the full benchmark: the oracles' landings (one task each; identical landings counted
-    # twice, an upper bound), then every policy on every case (the oracles' replays at the
-    # cheapest policy's cost)
+    # the full benchmark: the oracles' landings (one task each, at the optimisation times
+    # measured here in turn; identical landings counted twice, an upper bound), then every
+    # policy on every case (the oracles' replays at the cheapest policy's cost)
     oracles = policy_names("oracles")
     cases = [sc for g in SUITE.values() for sc in g.scenarios]
-    oracle_costs = [res["landing_s_mean"]] * (len(oracles) * sum(
-        min(DEFAULT_EPISODES if sc.randomised else 1, DEFAULT_ORACLE_EPISODES) for sc in cases))
+    n_oracle = len(oracles) * sum(
+        min(DEFAULT_EPISODES if sc.randomised else 1, DEFAULT_ORACLE_EPISODES) for sc in cases)
+    measured = res["landing_s"]  # the landings measured here, in turn
+    oracle_costs = [measured[i % len(measured)] for i in range(n_oracle)]
     per_landing = list(res["rollout_landing_s"].values())
     n_policies = len(per_landing) + len(oracles)
     rollout_costs = []
@@ -187,7 +196,7 @@ def project(res: dict[str, Any], cores: int) -> dict[str, Any]:
                         "longest_task_s": max(max(oracle_costs, default=0.0),
                                               max(rollout_costs, default=0.0))}
     if "train" in res:
-        trial_s = SWEEP_DECISIONS / res["train"]["decisions_per_s"]
+        trial_s = res["train"]["setup_s"] + SWEEP_DECISIONS / res["train"]["decisions_per_s"]
         # + the final benchmark group of a trial (one policy's table5 task)
         trial_s += statistics.fmean(res["rollout_task_s"].values())
         out["sweep"] = {"trials": SWEEP_TRIALS, "decisions": SWEEP_DECISIONS,
@@ -221,8 +230,8 @@ def report(res: dict[str, Any]) -> str:
     ]
     if "train" in res:
         t = res["train"]
-        lines.append(f"one PPO trial: {t['decisions']} decisions in {t['wall_s']:.1f} s = "
-                     f"{t['decisions_per_s']:.0f} decisions/s on one core")
+        lines.append(f"one PPO trial: {t['setup_s']:.1f} s of set-up, then {t['decisions']} "
+                     f"decisions at {t['decisions_per_s']:.0f} decisions/s (one process)")
     b = p["benchmark"]
     lines += ["", f"projection on {res['cores']} cores (longest task first, the overhead per "
               "task added, the Ray's start included):",

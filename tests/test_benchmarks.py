@@ -61,15 +61,15 @@ def test_bench_scale_reports_both_wall_times_and_the_projection(ray_session):
     from experiments import bench_scale
 
     res = bench_scale.run("nominal", episodes=1, overhead_tasks=10, train_decisions=0,
-                          cores=100)
+                          cores=100, policies="passive-vrd,constant-force")
     assert res["landings"] == 1 and res["identical"] is True
     for key in ("local_wall_s", "ray_wall_s", "speedup", "landing_s_mean", "ray_start_s",
                 "overhead_per_task_s"):
         assert positive(float(res[key])), key
     assert res["ray_workers"] == 2  # the session's Ray
-    assert set(res["rollout_task_s"]) >= {"passive-vrd", "constant-force"}
+    assert set(res["rollout_task_s"]) == {"passive-vrd", "constant-force"}
     b = res["projection"]["benchmark"]
-    assert b["oracle_tasks"] > 0 and b["rollout_tasks"] > 0 and b["policies"] >= 16
+    assert b["oracle_tasks"] > 0 and b["rollout_tasks"] > 0 and b["policies"] == 4
     assert 0.0 < b["cluster_s"] < b["serial_s"] + res["ray_start_s"] + res["ray_first_tasks_s"]
     assert "sweep" not in res["projection"]  # (no training measured)
     text = bench_scale.report(res)

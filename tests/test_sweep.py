@@ -158,8 +158,9 @@ def test_a_failed_trial_is_reported_and_resumed_from_its_checkpoint(ray_session,
                                       "learning_rate": 1e30}}]}
     path = tmp_path / "fails.yml"
     path.write_text(yaml.safe_dump(sweep))
-    out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--json"]) == 0
+    out, storage = tmp_path / "out", tmp_path / "elsewhere"  # Tune's experiment elsewhere
+    assert main(["sweep", str(path), "--out", str(out), "--storage", str(storage),
+                 "--json"]) == 0
     captured = capsys.readouterr()
     result = json.loads(captured.out)
     good, bad = result["trials"]
@@ -171,10 +172,11 @@ def test_a_failed_trial_is_reported_and_resumed_from_its_checkpoint(ray_session,
     assert list(result["best"]) == ["ppo/default"]
     assert result["iqm"][1]["failed"] == 1 and result["iqm"][1]["iqm"] is None  # (NaN)
     # --resume retries the failed trial from its last checkpoint (it fails the same way)
-    assert main(["sweep", str(path), "--out", str(out), "--resume", "--json"]) == 0
+    assert main(["sweep", str(path), "--out", str(out), "--storage", str(storage), "--resume",
+                 "--json"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert [t["status"] for t in again["trials"]] == ["done", "error"]
-    state = json.loads((out / "tune" / "fails" / bad["id"] / "resume" / "state.json")
-                       .read_text())
+    assert json.loads((out / "sweep.json").read_text()) == again
+    state = json.loads((storage / "fails" / bad["id"] / "resume" / "state.json").read_text())
     assert state["timesteps"] > 0 and state["evaluations"][0]["timesteps"] == 0
     assert again["trials"][0]["metric"] == good["metric"]  # the finished one is not rerun

@@ -8,7 +8,12 @@
   paired bootstrap intervals and the normalised score;
 * :mod:`~vrd_gym.benchmark.report`: the table rendered to CSV, Markdown and the terminal, the
   comparisons and the statements generated from their intervals, the figures, JSON;
-* :mod:`~vrd_gym.benchmark.cli`: ``vrd-gym evaluate`` and ``vrd-gym oracle``.
+* :mod:`~vrd_gym.benchmark.backend`: where the independent tasks run (:class:`LocalBackend`,
+  this process; :class:`RayBackend`, Ray tasks on a local Ray or a cluster), one
+  ``map(fn, tasks)`` for the benchmark, the oracle's suite and the reproduction's maps, with
+  the same results, bit for bit;
+* :mod:`~vrd_gym.benchmark.cli`: ``vrd-gym evaluate`` and ``vrd-gym oracle``
+  (``--backend ray [--address ADDR]``).
 
 **Metrics** per policy and group: the mean and standard deviation of the return and of the peak
 deceleration over the drop's best possible deceleration ``v^2 / (2 Y_available)`` (the
@@ -29,6 +34,7 @@ policy's leg, 1: the oracle of that leg, on the same landings).
     print_tables(ev)
 """
 
+from .backend import BACKENDS, Backend, LocalBackend, RayBackend, make_backend
 from .report import (
     compare,
     headline_markdown,
@@ -39,16 +45,29 @@ from .report import (
     write_report,
 )
 from .runner import Case, Evaluation, Result, evaluate, oracle_suite
-from .stats import METRICS, episode_records, normalised_score, paired_difference, summarise, verdict
+from .stats import (
+    METRICS,
+    episode_records,
+    iqm,
+    iqm_interval,
+    normalised_score,
+    paired_difference,
+    summarise,
+    verdict,
+)
 from .suite import DEFAULT_EPISODES, SUITE, SUITES, Scenario, ScenarioGroup, Suite, resolve_suite
 
 __all__ = [
+    "BACKENDS",
     "DEFAULT_EPISODES",
     "METRICS",
     "SUITE",
     "SUITES",
+    "Backend",
     "Case",
     "Evaluation",
+    "LocalBackend",
+    "RayBackend",
     "Result",
     "Scenario",
     "ScenarioGroup",
@@ -57,6 +76,9 @@ __all__ = [
     "episode_records",
     "evaluate",
     "headline_markdown",
+    "iqm",
+    "iqm_interval",
+    "make_backend",
     "markdown_tables",
     "normalised_score",
     "oracle_suite",

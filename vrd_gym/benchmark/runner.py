@@ -11,8 +11,9 @@ one policy on one case (one :func:`rollout`, a batched vector-environment call),
 :mod:`~vrd_gym.benchmark.backend` (this process by default, or Ray) and joined back in the
 order of the seeds: every landing keeps its seed and every task is the same computation
 wherever it runs, so the per-episode records are the same arrays whichever backend runs the
-tasks (for the passive designs, the heuristics and the oracle whatever the split, too). The oracle's landings are optimised first, one task
-each (an optimisation is thousands of batched episodes), and the oracle then replays them.
+tasks (for the passive designs, the heuristics and the oracle whatever the split, too). The
+oracle's landings are optimised first, one task each (an optimisation is thousands of batched
+episodes), and the oracle then replays them.
 """
 
 from __future__ import annotations
@@ -219,9 +220,12 @@ def evaluate(
     if progress is not None:
         progress(f"{len(tasks)} tasks of at most {task_episodes} landings on the "
                  f"{backend.name} backend")
-    runs = backend.map(_rollout_task, tasks,
-                       progress=None if progress is None else
-                       (lambda done, total: progress(f"{done}/{total} tasks done")))
+    def report(done: int, total: int) -> None:  # about every tenth of the tasks
+        if progress is not None and (done == total or 10 * done // total
+                                     != 10 * (done - 1) // total):
+            progress(f"{done}/{total} tasks done")
+
+    runs = backend.map(_rollout_task, tasks, progress=report)
     for pi, policy in enumerate(policies):
         for group in groups:
             cases: list[Case] = []
