@@ -5,6 +5,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+CLIENTS_STAMP := $(VENV)/.installed-clients
 RLLIB_VENV := .venv-rllib
 RLLIB_BIN := $(RLLIB_VENV)/bin
 RLLIB_STAMP := $(RLLIB_VENV)/.installed
@@ -24,6 +25,12 @@ $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test,train,report,ray]"
 	$(BIN)/python -m vrd_gym.warmup
 	touch $(STAMP)
+
+# the RL libraries of tests/clients/ (the [clients] extra), for the full suite; torch named again
+# so that the resolver keeps the CPU build installed above
+$(CLIENTS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet "torch==2.13.0" -e ".[test,train,report,ray,clients]"
+	touch $(CLIENTS_STAMP)
 
 $(RLLIB_BIN)/python:
 	$(PYTHON) -m venv $(RLLIB_VENV)
@@ -45,7 +52,9 @@ install: $(STAMP)
 warm: $(STAMP)
 	$(BIN)/python -m vrd_gym.warmup
 
-test: $(STAMP) $(RLLIB_STAMP)
+# the whole suite, as CI runs it (tests/clients/ included), then the RLlib tests in their own
+# environment
+test: $(CLIENTS_STAMP) $(RLLIB_STAMP)
 	$(BIN)/python -m pytest -q
 	$(RLLIB_BIN)/python -m pytest -q $(RLLIB_TESTS)
 
