@@ -28,6 +28,7 @@ from ._config import (
     DEFAULT_SETTLE_TIME,
     DEFAULT_WEIGHTS,
     EnvConfig,
+    reset_options,
 )
 from .domain import DomainSpec
 from .observation import ObservationLayout
@@ -233,7 +234,7 @@ class VRDLanderVectorEnv(VectorEnv):
                     f"seed must be an int, None or {n} seeds (one per sub-environment); "
                     f"got {len(seeds)}"
                 )
-        options = dict(options) if options else {}
+        options = reset_options(options)
         per_env = self._per_env_params(options)
         mask = options.pop("reset_mask", None)
         if mask is None:
