@@ -1,9 +1,10 @@
 """What every section shares: the run's settings, the comparisons with the paper and the context.
 
 A section reads the :class:`Settings` from the :class:`Context`, runs its simulations through
-it (``ctx.one``, ``ctx.metrics``), keeps computations other sections reuse in ``ctx.cache``,
-registers each number it puts beside the paper's with ``ctx.compare`` and writes its files with
-``ctx.save_fig`` and ``ctx.save_csv``.
+it (``ctx.one``, ``ctx.metrics``; a map's many drops with ``fan_out=True``, as tasks of the
+run's backend: this process, or Ray with ``--backend ray``), keeps computations other sections
+reuse in ``ctx.cache``, registers each number it puts beside the paper's with ``ctx.compare``
+and writes its files with ``ctx.save_fig`` and ``ctx.save_csv``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vrd_gym.benchmark.backend import Backend, LocalBackend
 from vrd_gym.params import LanderParams
 from vrd_gym.simulation import DEFAULT_SIM_DT, resolving_sim_dt, simulate_batch
 
@@ -24,6 +26,7 @@ from . import style
 
 __all__ = [
     "BASE",
+    "TASK_LANDINGS",
     "REASON_MODEL",
     "REASON_PAPER",
     "REASON_UNSTATED",
@@ -38,6 +41,10 @@ __all__ = [
 
 #: Table 2 with the model's defaults for what the paper does not give.
 BASE = LanderParams()
+
+#: Landings of one task of a map (one compiled batch); a map of Table 5's resolution is some
+#: seventy tasks. The results do not depend on it (each drop is its own row of the batch).
+TASK_LANDINGS = 512
 
 #: Relative deviation under which a number counts as reproduced.
 TOLERANCE = 0.02
@@ -214,6 +221,12 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
             w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
 
 
+def simulate_task(params: Sequence[LanderParams], sim_dt: float, duration_s: float) -> list:
+    """One task of a map: ``simulate_batch`` of its drops (a module-level function, so that a
+    Ray worker finds it by name)."""
+    return simulate_batch(list(params), sim_dt=sim_dt, duration_s=duration_s)
+
+
 # ============================================================================= context ==
 @dataclass
 class Context:
@@ -230,6 +243,8 @@ class Context:
     files: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     cache: dict[Any, Any] = field(default_factory=dict)  # computations sections share
+    backend: Backend = field(default_factory=LocalBackend)  # where the maps' tasks run
+    task_landings: int = TASK_LANDINGS  # landings of one task of a map
 
     def compare(self, *args: Any, **kwargs: Any) -> Comparison:
         c = Comparison(*args, **kwargs)
@@ -248,22 +263,39 @@ class Context:
 
     # -- simulations ------------------------------------------------------------------------
     def metrics(self, params: Sequence[LanderParams], duration_s: float,
-                advance: Callable[..., None] | None = None) -> list:
+                advance: Callable[..., None] | None = None, *, fan_out: bool = False) -> list:
         """simulate_batch in chunks (one compiled call per chunk), each lander at the settings'
-        step or the finer one its stiffest vibration needs (``resolving_sim_dt``)."""
+        step or the finer one its stiffest vibration needs (``resolving_sim_dt``). With
+        ``fan_out`` the chunks are :attr:`task_landings` drops, each a task of the run's
+        backend (the same results, whichever runs them)."""
         out: list = [None] * len(params)
-        chunk = self.settings.chunk
         steps: dict[float, list[int]] = {}
         for i, p in enumerate(params):
             steps.setdefault(resolving_sim_dt(p, self.settings.sim_dt), []).append(i)
-        for dt, group in steps.items():
-            for k in range(0, len(group), chunk):
-                part = group[k:k + chunk]
-                for i, m in zip(part, simulate_batch([params[i] for i in part], sim_dt=dt,
-                                                     duration_s=duration_s), strict=True):
-                    out[i] = m
+        k = self.task_landings if fan_out else self.settings.chunk
+        chunks = [(dt, group[j:j + k]) for dt, group in steps.items()
+                  for j in range(0, len(group), k)]
+        if fan_out:
+            tasks = [([params[i] for i in part], dt, duration_s) for dt, part in chunks]
+            shown = [0]
+
+            def progress(done: int, total: int) -> None:
                 if advance is not None:
-                    advance(len(part))
+                    n = sum(len(part) for _dt, part in chunks[:done])  # about: tasks finish
+                    advance(n - shown[0])  # in any order
+                    shown[0] = n
+
+            parts = self.backend.map(simulate_task, tasks, progress=progress)
+            for (_dt, part), metrics in zip(chunks, parts, strict=True):
+                for i, m in zip(part, metrics, strict=True):
+                    out[i] = m
+            return out
+        for dt, part in chunks:
+            for i, m in zip(part, simulate_batch([params[i] for i in part], sim_dt=dt,
+                                                 duration_s=duration_s), strict=True):
+                out[i] = m
+            if advance is not None:
+                advance(len(part))
         return out
 
     def one(self, p: LanderParams, duration_s: float | None = None):
