@@ -25,7 +25,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .. import ENV_ID
+from .. import ENV_ID, PLANAR_ENV_ID
 from .agent import DEFAULT_AGENTS_DIR, load_agent, shipped_agents
 from .base import Policy
 
@@ -185,3 +185,19 @@ register("skyhook-ratchet-linear", "vrd_gym.policies.heuristics:Skyhook", group=
 register("oracle", "vrd_gym.policies.oracle:OraclePolicy", group="oracles")
 register("oracle-linear", "vrd_gym.policies.oracle:OraclePolicy", group="oracles",
          spring="linear")
+
+# The planar three-legged lander (vrd_gym/VRDPlanarLander-v0): its passive designs, its
+# controllers (vrd_gym.policies.planar; gains of experiments/tune_planar_heuristics.py) and its
+# oracle (vrd_gym.policies.oracle.planar).
+for _spring in ("vrd", "linear", "preloaded-zero-stiffness", "preloaded"):
+    for _damped in (True, False):
+        register(f"planar-passive-{_spring}" + ("" if _damped else "-undamped"),
+                 "vrd_gym.policies.planar:PlanarPassive", group="baselines",
+                 env_id=PLANAR_ENV_ID, spring=_spring, damped=_damped)
+# `python -m experiments.tune_planar_heuristics` (24 training landings per domain of flat and
+# slopes, seeds from 910000): stroke_fraction 0.6 best of 0.6-1.0; then k_rate 0.05 with the
+# ratchets locked on the turn best of -0.2..0.1
+register("planar-constant-force", "vrd_gym.policies.planar:PlanarConstantForce",
+         group="heuristics", env_id=PLANAR_ENV_ID, stroke_fraction=0.6)
+register("planar-levelling", "vrd_gym.policies.planar:PlanarLevelling", group="heuristics",
+         env_id=PLANAR_ENV_ID, stroke_fraction=0.6, k_rate=0.05, lock_on_turn=True)
