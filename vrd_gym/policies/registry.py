@@ -201,3 +201,5 @@ register("planar-constant-force", "vrd_gym.policies.planar:PlanarConstantForce",
          group="heuristics", env_id=PLANAR_ENV_ID, stroke_fraction=0.6)
 register("planar-levelling", "vrd_gym.policies.planar:PlanarLevelling", group="heuristics",
          env_id=PLANAR_ENV_ID, stroke_fraction=0.6, k_rate=0.05, lock_on_turn=True)
+register("planar-oracle", "vrd_gym.policies.oracle.planar:PlanarOraclePolicy", group="oracles",
+         env_id=PLANAR_ENV_ID)
