@@ -93,9 +93,9 @@ def add_arguments(parser: Any) -> None:
     parser.add_argument("--policies", default="all", metavar="LIST",
                         help="comma-separated policy names, model files, module:attr, or the "
                              "groups all, baselines, heuristics, agents, oracles (default all)")
-    groups = ", ".join(SUITES["vrd"].groups)
+    groups = "; ".join(f"--env {name}: {', '.join(s.groups)}" for name, s in SUITES.items())
     parser.add_argument("--suite", default="all", metavar="GROUP",
-                        help=f"scenario group(s): all or {groups} (default all)")
+                        help=f"scenario group(s): all or, {groups} (default all)")
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="N",
                         help=f"episodes of a randomised group (default {DEFAULT_EPISODES})")
     parser.add_argument("--agents-dir", default=str(DEFAULT_AGENTS_DIR), metavar="DIR",
@@ -194,6 +194,10 @@ def run_oracle_from_args(args: Any) -> int:
     """The oracle of every landing of the suite, with its statistics (``vrd-gym oracle``)."""
     if args.episodes < 1:
         raise ValueError(f"--episodes: must be at least 1; got {args.episodes}")
+    if args.env != "vrd":
+        raise ValueError(f"--env: vrd-gym oracle runs the VRD lander's suite (vrd); got "
+                         f"{args.env!r}: the planar oracle runs within `vrd-gym evaluate --env "
+                         "planar --policies planar-oracle`, cached per landing")
     check_backend_args(args)
     suite = SUITES[args.env]
     try:

@@ -312,6 +312,46 @@ def _score_statement(ev: Evaluation, scenario: str) -> str | None:
     return text
 
 
+def headroom(ev: Evaluation, scenario: str) -> dict[str, Any] | None:
+    """The headroom a learner has on ``scenario``: the best heuristic (highest mean return
+    there) against the suite's reference oracle on the landings both ran (the oracle's: the
+    first ones), ``{"scenario", "heuristic", "oracle", "gap", "ci_low", "ci_high", "n_pairs",
+    "verdict"}``: the mean of the oracle's return minus the heuristic's with its paired
+    bootstrap 95 % interval; None without a heuristic or the oracle there."""
+    rows = ev.group_results(scenario)
+    heuristics = [r for r in rows if r.kind == "heuristic"]
+    oracle = next((r for r in rows if r.policy == ev.suite.reference_oracle), None)
+    if not heuristics or oracle is None:
+        return None
+    best = max(heuristics, key=lambda r: r.metrics["return_mean"])
+    mine, theirs = _paired_returns(oracle, best)
+    if mine.size == 0:
+        return None
+    gap, lo, hi = paired_difference(mine, theirs)
+    return {"scenario": scenario, "heuristic": best.policy, "oracle": oracle.policy,
+            "gap": gap, "ci_low": lo, "ci_high": hi, "n_pairs": int(mine.size),
+            "verdict": verdict(lo, hi)}
+
+
+def headroom_statement(h: Mapping[str, Any]) -> str:
+    """The headroom in words, generated from its interval."""
+    pct = round(CONFIDENCE * 100)
+    word = {"beats": "beats", "level with": "is level with", "loses to": "loses to"}[
+        h["verdict"]]
+    return (f"Headroom on `{h['scenario']}` ({h['n_pairs']} landings): the oracle "
+            f"`{h['oracle']}` {word} the best heuristic `{h['heuristic']}` by "
+            f"{_signed(h['gap'], 3)} [{_signed(h['ci_low'], 3)}, {_signed(h['ci_high'], 3)}] "
+            f"in mean return (oracle minus heuristic, paired bootstrap {pct} % interval over "
+            "the same landings).")
+
+
+def headrooms(ev: Evaluation) -> list[dict[str, Any]]:
+    """:func:`headroom` of each of the suite's headroom groups that ran."""
+    out = [headroom(ev, g) for g in ev.suite.headroom_groups
+           if any(x.name == g for x in ev.groups)]
+    return [h for h in out if h is not None]
+
+
 def headline_markdown(ev: Evaluation) -> list[str]:
     """The generated statements of the headline group: the best agent against every passive
     design and heuristic (then every other agent), and the normalised scores; empty without
@@ -329,6 +369,8 @@ def headline_markdown(ev: Evaluation) -> list[str]:
     score = _score_statement(ev, scenario)
     if score is not None:
         lines += [score, ""]
+    for h in headrooms(ev):
+        lines += [headroom_statement(h), ""]
     return lines
 
 
@@ -370,6 +412,8 @@ def print_tables(ev: Evaluation, console: Any = None) -> None:
             table.add_row(row["policy"], row["kind"], escape(_delta_return(row)),
                           row["verdict"], *_delta_cells(row["delta"]))
         console.print(table)
+    for h in headrooms(ev):
+        console.print(escape(headroom_statement(h)))
 
 
 def _plain(obj: Any) -> Any:
@@ -395,6 +439,7 @@ def to_json(ev: Evaluation) -> dict[str, Any]:
         "comparison": compare(ev),
         "comparisons": [compare(ev, scenario, name) for name in _agents_compared(ev, scenario)],
         "statements": headline_markdown(ev),
+        "headroom": headrooms(ev),
         "wall_time_s": round(ev.wall_time_s, 2),
     })
 
@@ -579,7 +624,9 @@ def _return_formula(ev: Evaluation) -> str:
     if len(weights) == 1:
         w = dict(next(iter(weights)))
         terms = [(w["w_peak"], "peak/best"), (w["w_rebound"], "rebound/stroke"),
-                 (w["w_bottom"], "bottomed out"), (w["w_crash"], "crashed")]
+                 (w["w_bottom"], "bottomed out")]
+        terms += [(w["w_crash"], "crashed")] if "w_crash" in w else \
+            [(w["w_slide"], "slide/leg length"), (w["w_fail"], "failed")]
         formula = "minus (" + " + ".join(
             name if wk == 1.0 else f"{wk:g} {name}" for wk, name in terms if wk != 0.0) + ")"
     else:

@@ -40,6 +40,7 @@ __all__ = [
     "METRICS",
     "N_RESAMPLES",
     "episode_records",
+    "planar_episode_records",
     "iqm",
     "iqm_interval",
     "normalised_score",
@@ -110,6 +111,35 @@ def episode_records(infos: Sequence[Mapping[str, Any]],
         "settle_time": np.where(settled > 0, arr("duration") - config.settle_time,
                                 config.time_limit_s),
         "friction_locked": arr("friction_locked"),
+    }
+
+
+def planar_episode_records(infos: Sequence[Mapping[str, Any]],
+                           config: Any) -> dict[str, np.ndarray]:
+    """The per-episode quantities (:data:`EPISODE_FIELDS`) of a planar case's last-step infos
+    (``vrd_gym/VRDPlanarLander-v0``): the same keys, read from the planar metrics.
+    ``crashed`` is the planar info's ``failed`` (tipped over, a chassis corner on the ground, or
+    departed: the failures its return's ``w_fail`` counts), so the tables' crash rate is the
+    failure rate; ``settle_time`` [s since the first contact] is the episode's length less the
+    settle hold for a settled landing, the time limit for one that never settles;
+    ``friction_locked`` is 0 (the planar model has no such lock)."""
+    def arr(key: str) -> np.ndarray:
+        return np.array([float(i[key]) for i in infos], dtype=np.float64)
+
+    settled = arr("settled")
+    hold = 0.1  # vrd_gym.physics.planar_metrics.SETTLE_HOLD_S
+    return {
+        "return": arr("episode_return"),
+        "peak_over_best": arr("peak_over_best"),
+        "peak_deceleration": arr("peak_deceleration"),
+        "eta_E_eff": arr("eta_E_eff"),
+        "rebound_height": arr("rebound_height"),
+        "bottomed_out": arr("bottomed_out"),
+        "crashed": arr("failed"),
+        "settled": settled,
+        "settle_time": np.where(settled > 0, arr("duration") - hold,
+                                config.time_limit_s),
+        "friction_locked": np.zeros(len(infos)),
     }
 
 

@@ -17,6 +17,14 @@ The lander's suite (``SUITES["vrd"]``, :data:`SUITE` its groups):
 
 A randomised case (the domain draws parameters, or the sensors are noisy) runs ``--episodes``
 landings; a deterministic case runs once, since every episode of it is the same landing.
+
+The planar lander's suite (``SUITES["planar"]``, ``vrd-gym evaluate --env planar``): one
+randomised case per domain of ``vrd_gym/VRDPlanarLander-v0`` (its default settings: actuator
+lag, pawl delay and sensor noise on), ``flat`` (seeds from 100000), ``slopes`` (200000, the
+headline group), ``lunar`` (300000) and ``small-body`` (400000); the controllers' gains were
+tuned on other seeds (``experiments/tune_planar_heuristics.py``, from 910000). The headroom a
+learner has, the best heuristic against the oracle on the same landings, is reported on
+``slopes`` and ``lunar`` (:attr:`Suite.headroom_groups`).
 """
 
 from __future__ import annotations
@@ -28,11 +36,13 @@ from typing import Any
 
 import numpy as np
 
-from .. import ENV_ID
+from .. import ENV_ID, PLANAR_ENV_ID
 from ..envs import EnvConfig
+from ..envs.planar import PlanarEnvConfig
 from ..params import GRAVITY_PRESETS
 from ..policies.passive import passive_name
-from .stats import episode_records
+from ..policies.planar import planar_passive_name
+from .stats import episode_records, planar_episode_records
 
 __all__ = [
     "DEFAULT_EPISODES",
@@ -109,6 +119,8 @@ class Suite:
         records: the per-episode quantities of a case's last-step infos and configuration
             (:func:`~vrd_gym.benchmark.stats.episode_records` for the lander: another
             environment brings its own, with the same keys the summary reads).
+        headroom_groups: the groups whose report states the headroom: the best heuristic's
+            mean return against the reference oracle's, with its paired interval.
     """
 
     name: str
@@ -122,6 +134,7 @@ class Suite:
     records: Callable[[Sequence[Mapping[str, Any]], Any], dict[str, np.ndarray]] = \
         episode_records
     description: str = field(default="")
+    headroom_groups: tuple[str, ...] = ()
 
     def resolve(self, spec: str | Sequence[str]) -> list[ScenarioGroup]:
         """Scenario groups from names (a list or a comma-separated string) or ``all``."""
@@ -161,8 +174,43 @@ def _lander_suite() -> Suite:
                  description="the VRD lander's landings")
 
 
+def _planar_leg(params: Any) -> str:
+    """The leg of a planar episode (its legs' spring model, ``-undamped`` without damping)."""
+    return _lander_leg(params.leg)
+
+
+def _planar_oracle(leg: str) -> str:
+    return "planar-oracle" if leg == "vrd" else f"planar-oracle-{leg}"
+
+
+#: The planar suite's groups: (name, title, first seed).
+PLANAR_GROUPS: tuple[tuple[str, str, int], ...] = (
+    ("flat", "Flat: vertical and level, Table 5's ranges", 100_000),
+    ("slopes", "Slopes to 15 deg both ways, horizontal velocity, pitch and pitch rate", 200_000),
+    ("lunar", "Lunar: slopes, Moon gravity, plastic regolith", 300_000),
+    ("small-body", "Small body: comet or asteroid gravity, 0.1-1 m/s touchdown", 400_000),
+)
+
+
+def _planar_suite() -> Suite:
+    groups = [ScenarioGroup(name, title, (Scenario(name, PlanarEnvConfig(domain=name), seed),))
+              for name, title, seed in PLANAR_GROUPS]
+    return Suite("planar", PLANAR_ENV_ID, MappingProxyType({g.name: g for g in groups}),
+                 headline_group="slopes", leg_of=_planar_leg,
+                 passive_of=lambda leg: planar_passive_name(*_split_leg(leg)),
+                 oracle_of=_planar_oracle, reference_oracle="planar-oracle",
+                 records=planar_episode_records,
+                 description="the planar three-legged lander's landings",
+                 headroom_groups=("slopes", "lunar"))
+
+
+def _split_leg(leg: str) -> tuple[str, bool]:
+    return (leg[: -len("-undamped")], False) if leg.endswith("-undamped") else (leg, True)
+
+
 #: The benchmark's suites by name, one per environment.
-SUITES: Mapping[str, Suite] = MappingProxyType({"vrd": _lander_suite()})
+SUITES: Mapping[str, Suite] = MappingProxyType({"vrd": _lander_suite(),
+                                                "planar": _planar_suite()})
 
 #: The lander's scenario groups by name.
 SUITE: Mapping[str, ScenarioGroup] = SUITES["vrd"].groups
