@@ -72,11 +72,12 @@ __all__ = [
 DEFAULT_PLANAR_ORACLE_EPISODES = 8
 
 #: The settings of a PlanarEnvConfig that change the return of a given action sequence on given
-#: parameters, and those that change the heuristics' bases (their sensors).
+#: parameters, and those that change the heuristics' bases (their sensors' noise, drawn after
+#: the domain's draws).
 PLANAR_ORACLE_ENV_KEYS: tuple[str, ...] = (
     "action_mode", "c_min", "c_max", "ctrl_dt", "sim_dt", "damper_time_constant",
     "ratchet_delay", "w_peak", "w_rebound", "w_bottom", "w_slide", "w_fail",
-    "departure_height", "max_episode_steps", "sensor_noise",
+    "departure_height", "max_episode_steps", "sensor_noise", "domain",
 )
 
 #: The constant bases: (name, action).
@@ -155,6 +156,9 @@ def planar_oracle_env(config: PlanarEnvConfig | None = None) -> dict[str, Any]:
         **cfg.weights, "departure_height": cfg.departure_height,
         "max_episode_steps": cfg.max_episode_steps,
         "sensor_noise": [0.0] if noise is None else [float(x) for x in noise],
+        # the domain's draws come before the sensor noise's from one generator: a heuristic's
+        # base sees the benchmark episode's noise only in the same domain
+        "domain": cfg.arguments["domain"],
     }
 
 
