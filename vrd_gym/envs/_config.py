@@ -68,6 +68,9 @@ DEFAULT_SETTLE_ENERGY_FRACTION = 0.01
 DEFAULT_SETTLE_CLEARANCE = 0.01
 #: Reward weights (see the Rewards section of VRDLanderEnv).
 DEFAULT_WEIGHTS = {"w_peak": 1.0, "w_rebound": 1.0, "w_bottom": 1.0, "w_crash": 10.0}
+#: The largest damper time constant and ratchet engagement delay [s] (``damper_time_constant``,
+#: ``ratchet_delay``): a second, hundreds of times what real actuators take.
+MAX_ACTUATOR_DELAY_S = 1.0
 #: The highest commanded damping ``c_max`` may be [N m s/rad]: 50 times the default, 55 times
 #: what the damper alone needs to supply the whole foot force of the heaviest and fastest
 #: Table 5 landing at touchdown (0.18 N m s/rad, see VRDLanderEnv). ``c_min`` lies in [0, it).
@@ -246,6 +249,8 @@ class EnvConfig:
         settle_energy_fraction: float = DEFAULT_SETTLE_ENERGY_FRACTION,
         settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
         max_episode_steps: int | None = DEFAULT_MAX_EPISODE_STEPS,
+        damper_time_constant: float = 0.0,
+        ratchet_delay: float = 0.0,
     ):
         self._arguments: dict[str, Any] = {
             name: value for name, value in locals().items() if name in _ARGUMENT_NAMES
@@ -333,6 +338,16 @@ class EnvConfig:
             max_episode_steps = int(max_episode_steps)
         self.max_episode_steps = max_episode_steps
         self.settle_steps = max(1, math.ceil(self.settle_time / self.ctrl_dt - 1e-9))
+        # the actuators as they are (off by default here, so that the numbers stay; on by
+        # default in the planar environment, whose docstring gives the values and sources)
+        self.damper_time_constant = _number("damper_time_constant", damper_time_constant,
+                                            low=0.0, high=MAX_ACTUATOR_DELAY_S)
+        self.ratchet_delay = _number("ratchet_delay", ratchet_delay, low=0.0,
+                                     high=MAX_ACTUATOR_DELAY_S)
+        tau, dt = self.damper_time_constant, self.ctrl_dt
+        self.lag_decay = math.exp(-dt / tau) if tau > 0.0 else 0.0
+        self.lag_mean = tau / dt * -math.expm1(-dt / tau) if tau > 0.0 else 0.0
+        self.ratchet_delay_steps = math.ceil(self.ratchet_delay / dt - 1e-9)
         # last, once every argument is known good: the step must keep the integrator stable on
         # every lander the domain can give (its fixed parameters and each end of its ranges,
         # drums synthesised; a reset to other parameters is checked when it comes)
@@ -435,6 +450,10 @@ class EnvConfig:
         f[S.EnvRow.STEPS_SETTLE] = self.settle_steps
         f[S.EnvRow.MAX_STEPS] = self.max_episode_steps or 0
         f[S.EnvRow.C_NOW] = self.c_min
+        f[S.EnvRow.C_STATE] = self.c_min
+        f[S.EnvRow.LAG_MEAN] = self.lag_mean
+        f[S.EnvRow.LAG_DECAY] = self.lag_decay
+        f[S.EnvRow.DELAY_STEPS] = self.ratchet_delay_steps
         if self.observe_params:
             for k, (name, scale) in enumerate(PARAM_OBS_SCALES):
                 f[S.EnvRow.XPARAM + k] = min(max(getattr(p, name) / scale, 0.0), S.OBS_BOUND)

@@ -100,6 +100,11 @@ class EnvRow(Layout):
     VY0 = auto()  # chassis velocity at the start of the step [m/s] (for the accelerometer)
     DAMPING = auto()  # hinge damping of this step, passive + commanded [N m s/rad] (the kernel's)
     ACTIVE = auto()  # 1 if the lander takes this step (not skipped, action finite)
+    LAG_MEAN = auto()  # the damper's lag: its mean over a step, (tau/ctrl_dt)(1 - e^(-ctrl_dt/tau)); 0: none
+    LAG_DECAY = auto()  # e^(-ctrl_dt/tau); 0: no lag
+    C_STATE = auto()  # the lagged commanded damping now [N m s/rad]
+    DELAY_STEPS = auto()  # steps the ratchet command must be held before the pawl engages
+    HOLD = auto()  # consecutive steps the ratchet has been commanded
     XPARAM = auto()  # first of N_PARAM_OBS normalised episode parameters (observe_params)
 
 
@@ -214,7 +219,16 @@ def _lander_action(f, i, a0, a1):
     else:
         u = _clip(a0, -1.0, 1.0)
         c_cmd = cmin + 0.5 * (u + 1.0) * (f[i, EnvRow.CMAX] - cmin)
-    engaged = mode != 1 and a1 > 0.0
+    # the actuators as they are (EnvConfig's damper_time_constant and ratchet_delay; with both
+    # 0, the defaults, c_cmd + (x - c_cmd) * 0 is c_cmd to the bit and the pawl follows the
+    # command): the damper's first-order lag, its state advanced exactly over the step and its
+    # mean over the step held; the pawl engaged once commanded DELAY_STEPS steps
+    x = f[i, EnvRow.C_STATE]
+    f[i, EnvRow.C_STATE] = c_cmd + (x - c_cmd) * f[i, EnvRow.LAG_DECAY]
+    c_cmd = c_cmd + (x - c_cmd) * f[i, EnvRow.LAG_MEAN]
+    commanded = mode != 1 and a1 > 0.0
+    f[i, EnvRow.HOLD] = f[i, EnvRow.HOLD] + 1.0 if commanded else 0.0
+    engaged = commanded and f[i, EnvRow.HOLD] > f[i, EnvRow.DELAY_STEPS]
     f[i, EnvRow.C_NOW] = c_cmd
     f[i, EnvRow.RATCHET_NOW] = 1.0 if engaged else 0.0
     f[i, EnvRow.DAMPING] = f[i, EnvRow.CPASSIVE] + c_cmd

@@ -242,6 +242,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     | `settle_energy_fraction` | float                    | 0.01                | in [0, 1], see Episode End |
     | `settle_clearance`       | float                    | 0.01                | [m], in [0, 1], see Episode End |
     | `max_episode_steps`      | int or None              | 1500                | the environment's own step limit (None: none) |
+    | `damper_time_constant`   | float                    | 0.0 (off)           | the damper's first-order lag [s], [0, 1]: the damping in force follows the command (the lag's state advanced exactly over each step, its mean over the step held); `VRDPlanarLanderEnv` documents the model and its sources (on there, 10 ms) |
+    | `ratchet_delay`          | float                    | 0.0 (off)           | the ratchet pawl's engagement delay [s], [0, 1], rounded up to whole control steps; it lifts at once (5 ms by default in `VRDPlanarLanderEnv`) |
 
     Invalid arguments raise `ValueError` naming the argument, its value and its valid range
     (`reset(options=...)` likewise: a mapping, or None). The settings can be given as one
@@ -297,6 +299,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         settle_energy_fraction: float = DEFAULT_SETTLE_ENERGY_FRACTION,
         settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
         max_episode_steps: int | None = DEFAULT_MAX_EPISODE_STEPS,
+        damper_time_constant: float = 0.0,
+        ratchet_delay: float = 0.0,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -311,7 +315,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
             w_rebound=w_rebound, w_bottom=w_bottom, w_crash=w_crash,
             observe_params=observe_params, sensor_noise=sensor_noise, settle_time=settle_time,
             settle_energy_fraction=settle_energy_fraction, settle_clearance=settle_clearance,
-            max_episode_steps=max_episode_steps,
+            max_episode_steps=max_episode_steps, damper_time_constant=damper_time_constant,
+            ratchet_delay=ratchet_delay,
         )
         cfg = self.config
         self.action_space = cfg.action_space()

@@ -145,6 +145,8 @@ class VRDLanderVectorEnv(VectorEnv):
         settle_time: float = DEFAULT_SETTLE_TIME,
         settle_energy_fraction: float = DEFAULT_SETTLE_ENERGY_FRACTION,
         settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
+        damper_time_constant: float = 0.0,
+        ratchet_delay: float = 0.0,
     ):
         if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, (int, np.integer)) \
                 or num_envs < 1:
@@ -166,7 +168,8 @@ class VRDLanderVectorEnv(VectorEnv):
             w_rebound=w_rebound, w_bottom=w_bottom, w_crash=w_crash,
             observe_params=observe_params, sensor_noise=sensor_noise, settle_time=settle_time,
             settle_energy_fraction=settle_energy_fraction, settle_clearance=settle_clearance,
-            max_episode_steps=max_episode_steps,
+            max_episode_steps=max_episode_steps, damper_time_constant=damper_time_constant,
+            ratchet_delay=ratchet_delay,
         )
         cfg = self.config
         n = int(num_envs)
