@@ -18,7 +18,12 @@
    the time in both).
 3. The same at the largest N with a busy process (a Python loop the benchmark starts and stops
    itself) taking one core: the machine under load.
-4. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
+4. ``vrd_gym/VRDPlanarLander-v0`` (the planar lander, its defaults: 50 substeps of the planar
+   core per 1 ms step, sensor noise and actuator lags on) against ``CartPole-v1`` (single,
+   ``--planar-steps`` random steps) and its native vector env against ``CartPoleVectorEnv`` at
+   N = 1024 (``max(100, 32000 // N)`` steps from reset), timed in turn in the same run.
+   ``--planar-only`` runs this part alone.
+5. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
    with a warm compile cache (the first child process warms it); with ``--cold``, also with an
    empty compile cache, and the first ``make_vec`` step after it.
 
@@ -45,7 +50,7 @@ import time
 import gymnasium as gym
 
 import vrd_gym
-from vrd_gym import ENV_ID
+from vrd_gym import ENV_ID, PLANAR_ENV_ID
 from vrd_gym.physics.threads import available_threads
 
 TEN_SUBSTEPS_SIM_DT = 1e-4  # with the default ctrl_dt of 1 ms
@@ -193,9 +198,39 @@ def vector_rows(n: int, repeats: int, steady_warmup: int) -> dict:
     return row
 
 
+def planar_rows(steps: int, repeats: int, n: int = 1024) -> dict:
+    """The planar lander against CartPole: single envs, and vector envs at ``n``."""
+    single = [single_timed("CartPole-v1", steps), single_timed(PLANAR_ENV_ID, steps)]
+    cart, planar = (t.steps_per_s(sec) for t, sec in zip(single, interleaved_best(single, repeats)))
+    for t in single:
+        t.env.close()
+    calls = max(100, 32000 // n)
+    vector = [vector_timed("CartPole-v1", n, calls, 0), vector_timed(PLANAR_ENV_ID, n, calls, 0)]
+    vcart, vplanar = (t.steps_per_s(sec) for t, sec in zip(vector, interleaved_best(vector,
+                                                                                  repeats)))
+    for t in vector:
+        t.env.close()
+    return {"steps": steps, "cartpole_steps_per_s": cart, "planar_steps_per_s": planar,
+            "ratio": planar / cart, "n": n, "vector_cartpole_steps_per_s": vcart,
+            "vector_planar_steps_per_s": vplanar, "vector_ratio": vplanar / vcart}
+
+
+def _print_planar(r: dict) -> None:
+    print(f"\nplanar lander (VRDPlanarLander-v0, defaults: 50 substeps per step), "
+          f"{r['steps']} random single-env steps; vector at N = {r['n']}")
+    print(f"  CartPole-v1              {r['cartpole_steps_per_s']:>12,.0f} steps/s")
+    print(f"  VRDPlanarLander-v0       {r['planar_steps_per_s']:>12,.0f} steps/s   "
+          f"ratio {r['ratio']:.3f}")
+    print(f"  CartPoleVectorEnv        {r['vector_cartpole_steps_per_s']:>12,.0f} "
+          "sub-env steps/s")
+    print(f"  VRDPlanarLanderVectorEnv {r['vector_planar_steps_per_s']:>12,.0f} "
+          f"sub-env steps/s   ratio {r['vector_ratio']:.3f}")
+
+
 def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 256, 1024),
         steady_warmup: int = STEADY_WARMUP_STEPS, first_step_tries: int = 3,
-        loaded_sizes: tuple[int, ...] | None = None, cold: bool = False) -> dict:
+        loaded_sizes: tuple[int, ...] | None = None, cold: bool = False,
+        planar_steps: int = 20_000) -> dict:
     out: dict = {
         "gymnasium": gym.__version__,
         "vrd_gym": vrd_gym.__version__,
@@ -224,6 +259,7 @@ def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 25
     loaded = sizes[-1:] if loaded_sizes is None else loaded_sizes
     with busy_process():
         out["loaded"] = {str(n): vector_rows(n, repeats, steady_warmup) for n in loaded}
+    out["planar"] = planar_rows(planar_steps, repeats)
     inner, wall, vec = first_step_seconds(first_step_tries)
     out["first_step_s"] = inner
     out["first_step_process_wall_s"] = wall
@@ -261,6 +297,7 @@ def _print(res: dict) -> None:
         for label, window in windows:
             print(f"  {window}")
             _print_vector(res[block], label)
+    _print_planar(res["planar"])
     print(f"\nimport + make + reset + first step, fresh process, warm cache: "
           f"{res['first_step_s']:.2f} s (whole process {res['first_step_process_wall_s']:.2f} s);"
           f" then make_vec(256) + reset + first step: {res['first_make_vec_step_s']:.2f} s")
@@ -275,9 +312,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timings per figure (best kept)")
     parser.add_argument("--cold", action="store_true",
                         help="also time the first steps with an empty compile cache")
+    parser.add_argument("--planar-steps", type=int, default=20_000,
+                        help="single planar-env steps per timing")
+    parser.add_argument("--planar-only", action="store_true",
+                        help="time the planar lander against CartPole only")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
-    res = run(args.steps, args.repeats, cold=args.cold)
+    if args.planar_only:
+        res = planar_rows(args.planar_steps, args.repeats)
+        print(json.dumps(res)) if args.json else _print_planar(res)
+        return 0
+    res = run(args.steps, args.repeats, cold=args.cold, planar_steps=args.planar_steps)
     if args.json:
         print(json.dumps(res))
     else:

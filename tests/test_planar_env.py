@@ -88,3 +88,63 @@ def test_gymnasium_check_env_warnings_as_errors(kwargs):
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=not display_available())
     env.close()
+
+
+def test_random_steps_script_smoke():
+    from experiments import random_steps_planar as script
+
+    assert script.main(["--steps", "5000", "--envs", "8"]) == 0
+    assert script.extreme_domain("slopes")["slope_deg"] == {"choices": [-15.0, 15.0]}
+
+
+@pytest.mark.slow
+def test_return_is_minus_the_weighted_metrics_over_many_random_episodes():
+    from vrd_gym.envs.planar.vector import VRDPlanarLanderVectorEnv
+
+    for domain in PLANAR_DOMAINS:
+        envs = VRDPlanarLanderVectorEnv(16, domain=domain, max_episode_steps=400)
+        rng = np.random.default_rng(5)
+        envs.reset(seed=100)
+        sums = np.zeros(16)
+        checked = 0
+        for _ in range(1200):
+            _, rew, term, trunc, info = envs.step(rng.uniform(-1, 1, (16, 4)))
+            sums += rew
+            for i in np.flatnonzero(term | trunc):
+                one = {k: v[i].item() for k, v in info.items() if not k.startswith("_")}
+                assert sums[i] == pytest.approx(-envs.config.weighted_metrics(one), abs=1e-9)
+                assert one["episode_return"] == pytest.approx(sums[i], abs=1e-9)
+                assert not any(isinstance(v, float) and np.isnan(v) for v in one.values())
+                checked += 1
+            sums[term | trunc] = 0.0
+        assert checked >= 16
+
+
+def test_render_rgb_array_and_record_video(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make(vrd_gym.PLANAR_ENV_ID, render_mode="rgb_array", domain="slopes",
+                   max_episode_steps=40)
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda k: True, disable_logger=True)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.zeros(4, np.float32))
+        done = term or trunc
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))
+
+
+def test_frames_show_the_lander_and_change():
+    env = VRDPlanarLanderEnv(render_mode="rgb_array", domain={"slope_deg": 10.0})
+    env.reset(seed=0)
+    first = env.render()
+    for _ in range(60):
+        env.step(np.zeros(4, np.float32))
+    later = env.render()
+    assert first.shape == (360, 480, 3)
+    assert (first != later).any()
+    assert len(np.unique(first.reshape(-1, 3), axis=0)) > 5  # sky, ground, chassis, legs, text

@@ -21,6 +21,8 @@ this module only on first use of ``vrd_gym.sb3``::
     # or, with the settings as one object:
     venv = make_vec_env(8, seed=0, config=EnvConfig(domain="table5"))
     PPO("MlpPolicy", venv).learn(100_000)
+
+``make_planar_vec_env`` is the same for the planar lander (``vrd_gym/VRDPlanarLander-v0``).
 """
 
 from __future__ import annotations
@@ -33,22 +35,26 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from .envs._config import EnvConfig
+from .envs.planar.config import PlanarEnvConfig
+from .envs.planar.vector import VRDPlanarLanderVectorEnv
 from .envs.vector import VRDLanderVectorEnv
 
-__all__ = ["make_vec_env"]
+__all__ = ["make_planar_vec_env", "make_vec_env"]
 
 
-@functools.lru_cache(maxsize=1)
-def _adapter_class() -> type:
+@functools.lru_cache(maxsize=2)
+def _adapter_class(vector_env_class: type = VRDLanderVectorEnv) -> type:
+    """The stable-baselines3 ``VecEnv`` class over one of the package's native vector
+    environments (the lander's, or the planar lander's)."""
     # stable-baselines3 (and torch) are optional dependencies: imported on use only
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv  # noqa: PLC0415
 
     class VRDLanderSB3VecEnv(VecEnv):
-        """A stable-baselines3 ``VecEnv`` over one :class:`VRDLanderVectorEnv`."""
+        """A stable-baselines3 ``VecEnv`` over one native vector environment."""
 
         def __init__(self, n_envs: int, **env_kwargs: Any):
             env_kwargs.pop("autoreset_mode", None)
-            self.venv = VRDLanderVectorEnv(
+            self.venv = vector_env_class(
                 n_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs
             )
             self.render_mode = self.venv.render_mode
@@ -126,6 +132,9 @@ def _adapter_class() -> type:
                 raise TypeError(f"indices must be None, an int or ints; got {indices!r}") \
                     from None
 
+    VRDLanderSB3VecEnv.__name__ = VRDLanderSB3VecEnv.__qualname__ = (
+        "VRDLanderSB3VecEnv" if vector_env_class is VRDLanderVectorEnv
+        else "VRDPlanarLanderSB3VecEnv")
     return VRDLanderSB3VecEnv
 
 
@@ -144,6 +153,21 @@ def make_vec_env(n_envs: int, seed: int | None = None, *, config: EnvConfig | No
     from stable_baselines3.common.vec_env import VecMonitor  # noqa: PLC0415
 
     venv = _adapter_class()(n_envs, config=config, **env_kwargs)
+    if seed is not None:
+        venv.seed(seed)
+    return VecMonitor(venv)
+
+
+def make_planar_vec_env(n_envs: int, seed: int | None = None, *,
+                        config: PlanarEnvConfig | None = None, **env_kwargs: Any) -> Any:
+    """:func:`make_vec_env` for the planar lander, ``vrd_gym/VRDPlanarLander-v0``: a
+    stable-baselines3 ``VecEnv`` (in ``VecMonitor``) over one
+    :class:`~vrd_gym.envs.planar.vector.VRDPlanarLanderVectorEnv`; ``config`` a
+    :class:`~vrd_gym.envs.planar.PlanarEnvConfig` or ``env_kwargs`` its arguments."""
+    # stable-baselines3 (and torch) are optional dependencies: imported on use only
+    from stable_baselines3.common.vec_env import VecMonitor  # noqa: PLC0415
+
+    venv = _adapter_class(VRDPlanarLanderVectorEnv)(n_envs, config=config, **env_kwargs)
     if seed is not None:
         venv.seed(seed)
     return VecMonitor(venv)

@@ -27,13 +27,18 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from ..params import SPRING_MODELS
 from .base import ConstantPolicy
 
-__all__ = ["PASSIVE_ACTION", "PassiveBaseline", "passive_name"]
+__all__ = ["PASSIVE_ACTION", "PLANAR_PASSIVE_ACTION", "PassiveBaseline", "PlanarPassiveBaseline",
+           "passive_name", "planar_passive_name"]
 
 #: The action of a passive lander: damper at its lowest command, ratchet free.
 PASSIVE_ACTION: tuple[float, float] = (-1.0, -1.0)
+#: The same for the planar lander's four channels (leg 1's damper and ratchet, legs 2-3's).
+PLANAR_PASSIVE_ACTION: tuple[float, float, float, float] = (-1.0, -1.0, -1.0, -1.0)
 
 _SPRING_LABELS = {
     "linear": "linear spring (Eq 25)",
@@ -77,3 +82,21 @@ class PassiveBaseline(ConstantPolicy):
         return MappingProxyType(
             {"spring": self.spring, "damped": self.damped, "action_mode": "damping"}
         )
+
+
+def planar_passive_name(spring: str, damped: bool) -> str:
+    """The registered name of a passive design on the planar lander,
+    ``planar-passive-SPRING`` (``-undamped`` without Table 2's hinge damping)."""
+    return "planar-" + passive_name(spring, damped)
+
+
+class PlanarPassiveBaseline(PassiveBaseline):
+    """A passive design on every leg of the planar lander (``vrd_gym/VRDPlanarLander-v0``):
+    the dampers at their lowest command (``c_min = 0``: the passive hinge damping alone) and
+    the ratchets free, as :class:`PassiveBaseline` on the first lander. With ``c_min = 0`` the
+    damper's lag has nothing to follow, so the landing is the passive one exactly."""
+
+    def __init__(self, spring: str, damped: bool = True):
+        super().__init__(spring, damped)
+        self.action = np.asarray(PLANAR_PASSIVE_ACTION, dtype=np.float64)
+        self.name = planar_passive_name(spring, damped)

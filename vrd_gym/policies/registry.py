@@ -25,7 +25,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .. import ENV_ID
+from .. import ENV_ID, PLANAR_ENV_ID
 from .agent import DEFAULT_AGENTS_DIR, load_agent, shipped_agents
 from .base import Policy
 
@@ -163,6 +163,13 @@ for _spring in ("vrd", "linear", "preloaded-zero-stiffness", "preloaded"):
                  spring=_spring, damped=_damped)
 register("passive-vrd-eq27", "vrd_gym.policies.passive:PassiveBaseline", group="baselines",
          spring="vrd-eq27", damped=True)
+
+# The same passive designs on every leg of the planar lander (``--env planar``).
+for _spring in ("vrd", "linear", "preloaded-zero-stiffness", "preloaded"):
+    for _damped in (True, False):
+        register("planar-passive-" + _spring + ("" if _damped else "-undamped"),
+                 "vrd_gym.policies.passive:PlanarPassiveBaseline", group="baselines",
+                 env_id=PLANAR_ENV_ID, spring=_spring, damped=_damped)
 
 # The semi-active controllers of vrd_gym.policies.heuristics (Table 2 design, default range);
 # the -linear ones control a leg with Table 4's linear spring instead of the VRD (the same

@@ -141,7 +141,7 @@ class PlanarRenderer:
             if force > 0.0:  # the normal ground force, from the foot along the normal
                 length = force * _ARROW_M_PER_N * k
                 LanderRenderer._segment(img, r1, c1, r1 - length * math.cos(slope),
-                                        c1 - length * math.sin(slope), 3.0, _FORCE)
+                                        c1 + length * math.sin(slope), 3.0, _FORCE)
         peak = peak_deceleration if math.isfinite(peak_deceleration) else 0.0
         self._text(img, f"t={time_s:.3f} s  peak={peak:.1f} m/s2  pitch={math.degrees(pitch):.1f}"
                    " deg", 6, 6)
