@@ -7,9 +7,9 @@ import pytest
 
 sympy = pytest.importorskip("sympy")
 
-from vrd_gym.params_planar import PlanarLanderParams  # noqa: E402
-from vrd_gym.physics import planar_derivation as D  # noqa: E402
-from vrd_gym.physics import planar_kernel as PK  # noqa: E402
+from vrd_gym.params_planar import PlanarLanderParams
+from vrd_gym.physics import planar_derivation as D
+from vrd_gym.physics import planar_kernel as PK
 
 
 def _hand(params: PlanarLanderParams, q, u, alpha):
@@ -101,8 +101,8 @@ def test_hand_derivation_matches_sympy(params):
 def test_continuous_accelerations_solve_lagranges_equations():
     """The kernel's q'' of a free flight (no contact) satisfies M q'' + h = G + Q_springs."""
     params = PARAMS[1].replace(slope_deg=0.0)
-    from vrd_gym.physics.model import TableSet  # noqa: PLC0415
-    from vrd_gym.physics.planar_model import controls_row, pack_planar  # noqa: PLC0415
+    from vrd_gym.physics.model import TableSet
+    from vrd_gym.physics.planar_model import controls_row, pack_planar
 
     tables = TableSet()
     row = pack_planar(params, tables)
@@ -114,7 +114,7 @@ def test_continuous_accelerations_solve_lagranges_equations():
     out = np.zeros((1, 11))
     PK.accelerations_batch(st[None, :], row[None, :], tables.array, controls[None, :], 1.0, out)
     s_mass, s_bias, s_grav, _, _ = _symbolic(params, st[:5], st[5:10])
-    from vrd_gym.physics import kernel as K  # noqa: PLC0415
+    from vrd_gym.physics import kernel as K
 
     springs = np.zeros(5)
     springs[3] = -K.spring_torque(st[3], row, tables.array)[0]

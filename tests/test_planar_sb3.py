@@ -14,10 +14,10 @@ from vrd_gym.envs.planar import VRDPlanarLanderEnv
 sb3 = pytest.importorskip("stable_baselines3")
 pytestmark = pytest.mark.optional
 
-from stable_baselines3.common.env_checker import check_env  # noqa: E402
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv  # noqa: E402
+from stable_baselines3.common.env_checker import check_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from vrd_gym.sb3 import make_planar_vec_env  # noqa: E402
+from vrd_gym.sb3 import make_planar_vec_env
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"observe_params": True, "domain": "slopes"},

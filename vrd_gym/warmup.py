@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from .envs.lander import VRDLanderEnv
+from .envs.planar.vector import VRDPlanarLanderVectorEnv
 from .envs.vector import VRDLanderVectorEnv
 from .params import LanderParams
 from .physics import kernel as K
@@ -56,11 +57,19 @@ def _vector_env() -> None:
     envs.close()
 
 
+def _planar_env() -> None:
+    envs = VRDPlanarLanderVectorEnv(2, max_episode_steps=2)  # its steps, infos, autoreset
+    envs.reset(seed=0)
+    for _ in range(3):
+        envs.step(np.zeros((2, 4)))
+    envs.close()
+
+
 def warm() -> dict[str, float]:
     """Run each compiled entry point once; returns the seconds each part took."""
     seconds = {}
     for name, part in (("physics", _physics), ("single env", _single_env),
-                       ("vector env", _vector_env)):
+                       ("vector env", _vector_env), ("planar env", _planar_env)):
         t0 = time.perf_counter()
         part()
         seconds[name] = time.perf_counter() - t0

@@ -242,7 +242,7 @@ def running_quantities(state, acc, f, i, geo):
     inverted = acc[i, _ACC.INVERTED] != 0.0
     n_s = acc[i, _ACC.N_INV] if inverted else acc[i, _ACC.N_MIN]
     rebound = acc[i, _ACC.N_MAX_POST] - n_s if inverted else 0.0
-    rebound = 0.0 if 0.0 > rebound else rebound
+    rebound = 0.0 if 0.0 > rebound else rebound  # noqa: FURB136 (as the metrics: NaN kept)
     reb = rebound / f[i, PlanarRow.STROKE]
     bot = 1.0 if (acc[i, _ACC.BOTTOMED1] != 0.0) | (acc[i, _ACC.BOTTOMED23] != 0.0) else 0.0
     slide = abs(geo[7] - f[i, PlanarRow.T_TD]) / f[i, PlanarRow.S]
