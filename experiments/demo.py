@@ -37,6 +37,7 @@ from vrd_gym.benchmark import (
 )
 from vrd_gym.benchmark.report import markdown_tables, write_report_into
 from vrd_gym.benchmark.runner import Evaluation
+from vrd_gym.benchmark.suite import SUITES
 from vrd_gym.policies import resolve_policies
 from vrd_gym.policies.oracle import DEFAULT_ORACLE_EPISODES
 
@@ -78,6 +79,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results"), metavar="DIR")
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="N",
                         help=f"episodes of a randomised group (default {DEFAULT_EPISODES})")
+    parser.add_argument("--planar-episodes", type=int, default=16, metavar="N",
+                        help="episodes of a group of the planar suite (default 16)")
+    parser.add_argument("--planar-oracle-episodes", type=int, default=4, metavar="N",
+                        help="of those, the planar oracle's (default 4; cached)")
     parser.add_argument("--oracle-episodes", type=int, default=DEFAULT_ORACLE_EPISODES,
                         metavar="N", help="episodes of a randomised group the oracles run "
                                           f"(default {DEFAULT_ORACLE_EPISODES})")
@@ -88,6 +93,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--episodes must be at least 1")
     if args.oracle_episodes < 1:
         parser.error("--oracle-episodes must be at least 1")
+    if args.planar_episodes < 1 or args.planar_oracle_episodes < 1:
+        parser.error("--planar-episodes and --planar-oracle-episodes must be at least 1")
     if args.readme is not None and not args.readme.is_file():
         parser.error(f"--readme: no file {args.readme}")
     try:
@@ -107,11 +114,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     ev = evaluate(policies, episodes=args.episodes, record_nominal=True,
                   progress=lambda msg: print(f"  {msg}", file=sys.stderr))
     print_tables(ev)
+    # the planar lander's suite (vrd-gym evaluate --env planar): its baselines, heuristics and
+    # oracle
+    planar = resolve_policies(["baselines", "heuristics", "oracles"], PRETRAINED,
+                              env_id=SUITES["planar"].env_id)
+    for p in planar:
+        if p.kind == "oracle":
+            p.max_episodes = args.planar_oracle_episodes
+    ev_planar = evaluate(planar, suite="planar", episodes=args.planar_episodes,
+                         progress=lambda msg: print(f"  {msg}", file=sys.stderr))
+    print_tables(ev_planar)
     shown = " ".join(sys.argv[1:] if argv is None else argv)
     command = f"python -m experiments.demo {shown}".strip()
     # the results folder appears whole at the end (an interrupted run leaves none)
     with atomic_folder(args.out) as tmp:
         write_report_into(ev, tmp, command)
+        write_report_into(ev_planar, tmp / "planar", command)
         code = oracle_figure.main(["--out", str(tmp), "--agents-dir", str(PRETRAINED)],
                                   shown_out=args.out)
     print(f"wrote {args.out / 'REPORT.md'}, results.csv, cases.csv, episodes.csv, "

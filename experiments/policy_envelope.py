@@ -100,10 +100,10 @@ def policy_envelope(policies: Sequence[Policy], grid: Grid, base: PlanarLanderPa
 def plot(result: dict[str, Any], path: Path) -> None:
     """Every policy's safe region boundary on both charts (a contour at one half)."""
     # matplotlib is an optional dependency (the plot extra)
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=80)
     slopes = np.array(result["grid"]["slopes_deg"])
@@ -169,7 +169,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         backend = None
         if args.backend == "ray":
             # Ray is optional (the ray extra); the benchmark's backend runs the optimisations
-            from vrd_gym.benchmark.backend import make_backend  # noqa: PLC0415
+            from vrd_gym.benchmark.backend import make_backend
 
             backend = make_backend("ray")
         result = policy_envelope(policies, grid, base, args.seed, backend)

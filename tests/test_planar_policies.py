@@ -22,7 +22,8 @@ from vrd_gym.policies.oracle.planar import (
     planar_base_schedules,
     planar_oracle_schedule,
 )
-from vrd_gym.policies.planar import PlanarConstantForce, PlanarLevelling, PlanarPassive
+from vrd_gym.policies.passive import PlanarPassiveBaseline
+from vrd_gym.policies.planar import PlanarConstantForce, PlanarLevelling
 
 LAYOUT = planar_observation_layout(0.2)
 LEG = LanderParams()
@@ -44,7 +45,7 @@ def test_registered_for_the_planar_env() -> None:
     assert "planar-passive-vrd-undamped" in policy_names("baselines", env_id=PLANAR_ENV_ID)
     assert not set(policy_names(env_id=PLANAR_ENV_ID)) & set(policy_names())
     p = make_policy("planar-passive-linear")
-    assert isinstance(p, PlanarPassive) and p.env_overrides["action_mode"] == "damping"
+    assert isinstance(p, PlanarPassiveBaseline) and p.env_overrides["action_mode"] == "damping"
     np.testing.assert_array_equal(p.act(np.zeros(16)), [-1, -1, -1, -1])
 
 

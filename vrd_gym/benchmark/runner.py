@@ -131,7 +131,7 @@ class Evaluation:
     def frame(self) -> Any:
         """The results as a tidy pandas DataFrame: one row per policy and group (pandas is an
         optional dependency, the ``report`` extra)."""
-        import pandas as pd  # noqa: PLC0415 - optional dependency
+        import pandas as pd
 
         rows = []
         for r in self.results:
@@ -145,7 +145,7 @@ class Evaluation:
     def episodes_frame(self) -> Any:
         """Every episode as a row of a pandas DataFrame: policy, group, case, episode index
         and the records' quantities (:data:`~vrd_gym.benchmark.stats.EPISODE_FIELDS`)."""
-        import pandas as pd  # noqa: PLC0415 - optional dependency
+        import pandas as pd
 
         parts = []
         for r in self.results:

@@ -40,8 +40,7 @@ from .. import ENV_ID, PLANAR_ENV_ID
 from ..envs import EnvConfig
 from ..envs.planar import PlanarEnvConfig
 from ..params import GRAVITY_PRESETS
-from ..policies.passive import passive_name
-from ..policies.planar import planar_passive_name
+from ..policies.passive import passive_name, planar_passive_name
 from .stats import episode_records, planar_episode_records
 
 __all__ = [

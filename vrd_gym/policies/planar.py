@@ -1,6 +1,6 @@
 """Policies of the planar (3 d.o.f.) three-legged lander, ``vrd_gym/VRDPlanarLander-v0``.
 
-The passive designs (:class:`PlanarPassive`) and the semi-active controllers written from the
+The semi-active controllers written from the
 physics (:class:`PlanarConstantForce`, :class:`PlanarLevelling`): the bar the learned agents
 and the planar oracle (:mod:`vrd_gym.policies.oracle.planar`) are measured against.
 
@@ -22,7 +22,8 @@ available stroke, ``m/3`` the chassis mass a leg carries, ``F_d`` the drum's des
 foot at rest on the ground, the hinge approaches the ground at ``v_j = varphi_j' L_j`` and has
 travelled ``Y_j = s (sin theta_j - sin theta_0)`` since the leg's touchdown.
 
-The names (``planar-passive-*``, ``planar-constant-force``, ``planar-levelling``) are
+The names (``planar-constant-force``, ``planar-levelling``; the passive designs
+``planar-passive-*`` are :class:`~vrd_gym.policies.passive.PlanarPassiveBaseline`) are
 registered in :mod:`vrd_gym.policies.registry` with ``env_id="vrd_gym/VRDPlanarLander-v0"``.
 """
 
@@ -38,55 +39,20 @@ import numpy as np
 from ..envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT
 from ..envs.observation import ObservationLayout
 from ..envs.planar import planar_observation_layout
-from ..params import SPRING_MODELS, LanderParams
-from .base import ConstantPolicy, Policy
-from .passive import _SPRING_LABELS
+from ..params import LanderParams
+from .base import Policy
 
 __all__ = [
-    "PLANAR_PASSIVE_ACTION",
     "PlanarConstantForce",
     "PlanarHeuristic",
     "PlanarLevelling",
-    "PlanarPassive",
-    "planar_passive_name",
 ]
-
-#: The passive lander's action: both dampers at their lowest command, both ratchets free.
-PLANAR_PASSIVE_ACTION: tuple[float, float, float, float] = (-1.0, -1.0, -1.0, -1.0)
 
 #: Below this hinge speed [m/s] the damping laws stop dividing by it.
 _V_EPS = 1e-2
 #: A leg counts as having compressed (its inversion may latch its ratchet) past this fraction of
 #: its stroke angle: above the encoder's noise (1 % of the stroke by default).
 _MIN_DEFLECTION_FRACTION = 0.05
-
-
-def planar_passive_name(spring: str, damped: bool) -> str:
-    """The registered name of the planar lander's passive design of a leg:
-    ``planar-passive-SPRING``, with ``-undamped`` without Table 2's hinge damping."""
-    return f"planar-passive-{spring}" + ("" if damped else "-undamped")
-
-
-class PlanarPassive(ConstantPolicy):
-    """A passive planar lander: every leg the paper's design of one spring model (damped or
-    not), the dampers at ``c_min`` (``0``: the hinge damping in force is the passive one) and the
-    ratchets free (the environment's ``action_mode="damping"``)."""
-
-    def __init__(self, spring: str, damped: bool = True):
-        if spring not in SPRING_MODELS:
-            raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
-        what = "hinge damping 0.01 N m s/rad" if damped else "no hinge damping"
-        super().__init__(PLANAR_PASSIVE_ACTION, name=planar_passive_name(spring, damped),
-                         kind="passive",
-                         description=f"three legs, {_SPRING_LABELS.get(spring, spring)}, {what}")
-        self.spring = spring
-        self.damped = bool(damped)
-
-    @property
-    def env_overrides(self) -> Mapping[str, Any]:
-        # the damping-only mode keeps the ratchets free whatever the action says
-        return MappingProxyType(
-            {"spring": self.spring, "damped": self.damped, "action_mode": "damping"})
 
 
 class PlanarHeuristic(Policy):

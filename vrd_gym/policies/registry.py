@@ -193,14 +193,9 @@ register("oracle", "vrd_gym.policies.oracle:OraclePolicy", group="oracles")
 register("oracle-linear", "vrd_gym.policies.oracle:OraclePolicy", group="oracles",
          spring="linear")
 
-# The planar three-legged lander (vrd_gym/VRDPlanarLander-v0): its passive designs, its
-# controllers (vrd_gym.policies.planar; gains of experiments/tune_planar_heuristics.py) and its
-# oracle (vrd_gym.policies.oracle.planar).
-for _spring in ("vrd", "linear", "preloaded-zero-stiffness", "preloaded"):
-    for _damped in (True, False):
-        register(f"planar-passive-{_spring}" + ("" if _damped else "-undamped"),
-                 "vrd_gym.policies.planar:PlanarPassive", group="baselines",
-                 env_id=PLANAR_ENV_ID, spring=_spring, damped=_damped)
+# The planar three-legged lander (vrd_gym/VRDPlanarLander-v0): its controllers
+# (vrd_gym.policies.planar; gains of experiments/tune_planar_heuristics.py) and its oracle
+# (vrd_gym.policies.oracle.planar); its passive designs are registered above.
 # `python -m experiments.tune_planar_heuristics` (24 training landings per domain of flat and
 # slopes, seeds from 910000): stroke_fraction 0.6 best of 0.6-1.0; then k_rate 0.05 with the
 # ratchets locked on the turn best of -0.2..0.1

@@ -177,8 +177,8 @@ def code_version() -> str:
     global _CODE_VERSION
     if _CODE_VERSION is None:
         # cma and numba: the optimiser (the oracle extra) and the kernel's compiler
-        import cma  # noqa: PLC0415
-        import numba  # noqa: PLC0415
+        import cma
+        import numba
 
         h = hashlib.sha256()
         for rel in _VERSION_MODULES:
@@ -371,7 +371,7 @@ class PlanarSchedule:
 def _optimise(params: PlanarLanderParams, env: dict[str, Any], seed: int,
               settings: PlanarOracleSettings, key: str) -> PlanarOracleResult:
     # cma is an optional dependency (the oracle extra): imported when an optimisation runs
-    import cma  # noqa: PLC0415
+    import cma
 
     t0 = time.perf_counter()
     cfg = _config(env)
