@@ -318,7 +318,8 @@ class MujocoPlanarLander:
 
     def _friction(self, a_mat, v_star, contacts):
         """The planar kernel's implicit friction on all three feet, each in 2D (t and the
-        sideways direction): the law linearised at a sliding predictor's speed."""
+        sideways direction): the law linearised at a sliding predictor's speed, then Newton's
+        iterations on the implicit law."""
         if self.mu == 0.0:
             return v_star, np.zeros((3, 2))
         jt = np.array([row for c in contacts for row in (c["jt"], c["js"])])  # (6, nv)
@@ -343,7 +344,27 @@ class MujocoPlanarLander:
             ck = mun[k] / max(speed, self.vtol) if mun[k] > 0.0 else 0.0
             coef[2 * k : 2 * k + 2] = ck
         u = np.linalg.solve(np.eye(6) + self.dt * w * coef[None, :], u_star)
-        f = -coef * u
+        # Newton's method on the implicit law from there, the iterate with the smallest
+        # residual kept (the kernel's FRICTION_NEWTON_STEPS)
+        best_r, best_f = math.inf, np.zeros(6)
+        for it in range(PK.FRICTION_NEWTON_STEPS + 1):
+            f = np.zeros(6)
+            k_mat = np.zeros((6, 6))
+            for k in range(3):
+                uk = u[2 * k : 2 * k + 2]
+                speed = math.hypot(uk[0], uk[1])
+                ck = mun[k] / max(speed, self.vtol) if mun[k] > 0.0 else 0.0
+                f[2 * k : 2 * k + 2] = -ck * uk
+                across = np.eye(2) - (np.outer(uk, uk) / (speed * speed) if speed >= self.vtol
+                                      else 0.0)
+                k_mat[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = ck * across
+            g = u - u_star - self.dt * (w @ f)
+            r = float(g @ g)
+            if r < best_r:
+                best_r, best_f = r, f
+            if it < PK.FRICTION_NEWTON_STEPS:
+                u = u - np.linalg.solve(np.eye(6) + self.dt * (w @ k_mat), g)
+        f = best_f
         return v_star + self.dt * (z @ f), f.reshape(3, 2)
 
     def _ratchet(self, mass, v):

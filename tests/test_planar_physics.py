@@ -59,7 +59,8 @@ def test_kernel_matches_the_scipy_reference(case):
     m, r = at_default.metrics, ref.metrics
     assert m.peak_deceleration == pytest.approx(r.peak_deceleration, rel=2e-3)
     for name in ("Y_d", "E_d", "deceleration_time"):
-        assert getattr(m, name) == pytest.approx(getattr(r, name), rel=3e-3), name
+        # (the deceleration time is nan in both where the payload has not turned by the end)
+        assert getattr(m, name) == pytest.approx(getattr(r, name), rel=3e-3, nan_ok=True), name
     assert m.tipped_over == r.tipped_over and m.bottomed_out == r.bottomed_out
     # trajectories to 1e-3 at a fifth of the default step (the scheme is first order at impacts)
     fine = simulate_planar_landing(params, duration_s=duration, sim_dt=5e-6, record_every=1)
@@ -253,10 +254,11 @@ def test_bad_arguments():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="known gap: on this grid some landings exceed the 0.2 % "
-                   "peak / 3e-3 Y_d bound against the reference (being worked on)")
 @pytest.mark.parametrize("spring", SPRING_MODELS)
 def test_kernel_matches_the_reference_on_a_bigger_grid(spring):
+    """60 landings with friction on slopes both ways, sideways velocity and pitch both ways: the
+    feet of legs 2-3 stick and slip in 2D, which the friction's Newton iterations resolve
+    (docs §6; the linearisation alone missed the bound on 5 of them by up to 17 times)."""
     for slope in (-15.0, 0.0, 15.0):
         for vx in (-0.6, 0.6):
             for pitch in (-6.0, 6.0):

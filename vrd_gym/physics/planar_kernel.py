@@ -102,6 +102,9 @@ N_ACC = len(ACC)
 #: switching the ground damper on one step early (4e-9 N of spring force at this depth).
 CONTACT_ROUNDING_M = 1e-12
 
+#: Newton iterations of the implicit friction law per substep (docs §6).
+FRICTION_NEWTON_STEPS = 3
+
 #: Legs 2 and 3 in the body frame: radial direction (-1/2, +-sqrt(3)/2) (in-plane, out-of-plane).
 _C2 = -0.5
 _SQ = 0.8660254037844386  # sqrt(3)/2
@@ -722,6 +725,43 @@ def _solve3(b00, b01, b02, b10, b11, b12, b20, b21, b22, r0, r1, r2):
 
 
 @nb.njit(inline="always", **_jit)
+def _friction_residual(u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2,
+                       vtol, dt):
+    """The implicit friction equations at the feet's velocities ``u`` after the step (docs §6):
+    the residual ``G = u - u* - dt W D F(u)`` of the regularised law ``F = -mu N u / max(|u|,
+    v_tol)`` (foot 1 along t; feet 2-3 in 2D, D = diag(1, 2, 2)), its squared norm, and the
+    Newton step ``-(I + dt W D K)^-1 G`` with ``K = -dF/du``. The norm counts feet 2-3 twice
+    (the three feet's residuals, as the 3D model sums them)."""
+    s1 = abs(u1)
+    q1 = s1 if s1 > vtol else vtol
+    s2 = math.sqrt(u2 * u2 + u3 * u3)
+    q2 = s2 if s2 > vtol else vtol
+    c1 = mun1 / q1 if mun1 > 0.0 else 0.0
+    c2 = mun2 / q2 if mun2 > 0.0 else 0.0
+    f1 = -c1 * u1
+    f2 = -c2 * u2
+    f3 = -c2 * u3
+    g1 = u1 - u1s - dt * (w11 * f1 + 2.0 * (w12 * f2 + w13 * f3))
+    g2 = u2 - u2s - dt * (w12 * f1 + 2.0 * (w22 * f2 + w23 * f3))
+    g3 = u3 - u3s - dt * (w13 * f1 + 2.0 * (w23 * f2 + w33 * f3))
+    # K: foot 1 a damper inside the band, nothing while it slides (its force is constant);
+    # feet 2-3 the isotropic damper inside the band, only across the sliding direction outside
+    k11 = c1 if s1 < vtol else 0.0
+    sliding = s2 >= vtol
+    inv2 = 1.0 / (s2 * s2) if sliding else 0.0
+    a22 = c2 * (1.0 - u2 * u2 * inv2)
+    a23 = -c2 * u2 * u3 * inv2
+    a33 = c2 * (1.0 - u3 * u3 * inv2)
+    b02 = 2.0 * dt
+    d1, e12, e13 = dt * w11 * k11, b02 * (w12 * a22 + w13 * a23), b02 * (w12 * a23 + w13 * a33)
+    e21, e22, e23 = dt * w12 * k11, b02 * (w22 * a22 + w23 * a23), b02 * (w22 * a23 + w23 * a33)
+    e31, e32, e33 = dt * w13 * k11, b02 * (w23 * a22 + w33 * a23), b02 * (w23 * a23 + w33 * a33)
+    x1, x2, x3 = _solve3(1.0 + d1, e12, e13, e21, 1.0 + e22, e23, e31, e32, 1.0 + e33,
+                         -g1, -g2, -g3)
+    return g1 * g1 + 2.0 * (g2 * g2 + g3 * g3), x1, x2, x3, f1, f2, f3
+
+
+@nb.njit(inline="always", **_jit)
 def _solve5_last(f, b4):
     """Solve L D L^T x = b4 e_4 (the unit vector of the last coordinate, varphi_23)."""
     l10, l20, l21, l30, l31, l32, l40, l41, l42, l43, i0, i1, i2, i3, i4 = f
@@ -985,9 +1025,25 @@ def _kick(sc, j, dt):
     u1, u2, u3 = _solve3(1.0 + w11 * dk1, w12 * dk2, w13 * dk2,
                          w12 * dk1, 1.0 + w22 * dk2, w23 * dk2,
                          w13 * dk1, w23 * dk2, 1.0 + w33 * dk2, u1s, u2s, u3s)
-    f1 = -k1 * u1
-    f2t = -k2 * u2
-    f2z = -k2 * u3
+    # Newton's method on the implicit law from the linearised solution (exact for one foot in
+    # 1D, first order with several feet or a 2D foot): of its iterates the one with the
+    # smallest residual, so that the iteration can only improve on the linearisation
+    r_best, x1, x2, x3, f1, f2t, f2z = _friction_residual(
+        u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    n1_ = u1
+    n2_ = u2
+    n3_ = u3
+    for _ in range(FRICTION_NEWTON_STEPS):
+        n1_ = n1_ + x1
+        n2_ = n2_ + x2
+        n3_ = n3_ + x3
+        r, x1, x2, x3, g1_, g2_, g3_ = _friction_residual(
+            n1_, n2_, n3_, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+        better = r < r_best
+        f1 = g1_ if better else f1
+        f2t = g2_ if better else f2t
+        f2z = g3_ if better else f2z
+        r_best = r if better else r_best
     h1 = dt * f1
     h2 = 2.0 * dt * f2t
     h3 = 2.0 * dt * f2z
