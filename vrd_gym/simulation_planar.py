@@ -149,10 +149,11 @@ class PlanarLanderBatch:
         return out
 
     def observables(self) -> np.ndarray:
-        """(N, 8): the observables of ``planar_kernel.geometry_batch`` for the current states
-        (the payload's height and normal velocity, its speed, the feet's distances from the
-        ground, the stability margin, the corners' lowest distance, the CoM along the slope)."""
-        out = np.zeros((self.n, 8))
+        """(N, N_OBS): the observables of ``planar_kernel.geometry_batch`` for the current
+        states, columns ``planar_kernel.OBS`` (the payload's height and normal velocity, its
+        speed, the feet's distances from the ground, the stability margin, the corners' lowest
+        distance, the CoM along the slope)."""
+        out = np.zeros((self.n, PK.N_OBS))
         PK.geometry_batch(self.state, self.param_rows, out)
         return out
 
@@ -241,7 +242,7 @@ def simulate_planar_landing(
         e = batch.energies()[0]
         time[k] = a[A.T]
         states[k] = batch.state[0]
-        hist[k] = (a[A.ACC], a[A.FN], batch.observables()[0, 5],
+        hist[k] = (a[A.ACC], a[A.FN], batch.observables()[0, PK.OBS.MARGIN],
                    e.sum() + sum(a[w] for w in dissipated) - batch.energy0[0])
 
     batch.set_controls(d, r)

@@ -20,9 +20,12 @@ import numpy as np
 from .envs.lander import VRDLanderEnv
 from .envs.vector import VRDLanderVectorEnv
 from .params import LanderParams
+from .params_planar import PlanarLanderParams
 from .physics import kernel as K
+from .physics import planar_kernel as PK
 from .physics.model import TableSet, pack
 from .simulation import simulate_batch, simulate_drop
+from .simulation_planar import simulate_planar_batch, simulate_planar_landing
 
 __all__ = ["warm"]
 
@@ -36,6 +39,11 @@ def _physics() -> None:
     K.forces(0.1, -1.0, 0.01, 0.0, 0.01, row, tables.array)
     out = np.empty((1, 3))
     K.accelerations_batch(np.zeros((1, 4)), row[None, :], tables.array, np.zeros(1), out)
+
+
+def _planar() -> None:
+    simulate_planar_landing(duration_s=2e-4, record_every=1)  # steps, energies, metrics
+    simulate_planar_batch([PlanarLanderParams()] * (PK.PARALLEL_THRESHOLD + 1), duration_s=2e-4)
 
 
 def _single_env() -> None:
@@ -59,7 +67,8 @@ def _vector_env() -> None:
 def warm() -> dict[str, float]:
     """Run each compiled entry point once; returns the seconds each part took."""
     seconds = {}
-    for name, part in (("physics", _physics), ("single env", _single_env),
+    for name, part in (("physics", _physics), ("planar physics", _planar),
+                       ("single env", _single_env),
                        ("vector env", _vector_env)):
         t0 = time.perf_counter()
         part()

@@ -17,8 +17,9 @@ for one foot, docs §6); the ratchets as one-sided velocity constraints (a 2x2 L
 enumeration); an exact energy ledger. ``run_block`` integrates up to ``BLOCK`` landers together in
 structure-of-arrays scratch, every substep a short chain of branch-free loops over the landers.
 
-The spring laws, the drum-table lookup and the branch-free ``atan`` and ``(cos, sin)`` are the
-first core's, imported in one place below.
+The spring laws, the drum-table lookup, the end stops and the branch-free ``atan`` and
+``(cos, sin)`` are those of :mod:`vrd_gym.physics.laws` (written once for both cores); the leg's
+parameter row is the first core's (:class:`~vrd_gym.physics.kernel.Par`).
 """
 
 from __future__ import annotations
@@ -29,17 +30,18 @@ from enum import IntEnum
 import numba as nb
 import numpy as np
 
-# The laws shared with the one-third core (spring models, drum torque, branch-free atan/cos/sin):
-# the one place this core imports them from.
 from . import kernel as K
-from .kernel import (SINCOS_MAX_ARG, _TWO_OVER_PI, _atan, _cos_sin, _cos_sin_scalar,  # noqa: F401
-                     _spring_law, spring_torque)
+from . import laws, layout
+from .jit import INLINE, cached_njit
+from .kernel import Par, spring_torque
 
 __all__ = [
     "ACC",
     "BLOCK",
     "N_ACC",
     "N_CONTROLS",
+    "N_OBS",
+    "OBS",
     "N_PARAMS",
     "N_STATE",
     "PAR",
@@ -53,7 +55,9 @@ __all__ = [
     "step_batch",
 ]
 
-_jit = dict(nogil=True, cache=True, error_model="numpy")
+#: Compiled functions of this core, cached and recompiled when the laws they inline, the layouts
+#: or the first core (its spring law and parameter row) change.
+_cached = cached_njit(laws, layout, K)
 
 
 def _layout(name: str, names: str, start: int = 0) -> type[IntEnum]:
@@ -71,14 +75,14 @@ N_STATE = len(STATE)
 #: Index of the rates in the state row (q' = state[V0 : V0 + 5]).
 V0 = int(STATE.VX)
 
-#: Parameter row: the first core's row of the leg (its layout, ``kernel.P_*``) then these.
+#: Parameter row: the first core's row of the leg (its layout, ``kernel.Par``) then these.
 PAR = _layout("PAR", """
     CHASSIS_MASS COM_HEIGHT PITCH_INERTIA HINGE_RADIUS AXIAL_INERTIA
     SLOPE_SIN SLOPE_COS UNLOADING_STIFFNESS
     CORNER_RADIUS CORNER_BOTTOM CORNER_TOP
     SETTLE_SPEED SETTLE_RATE
-""", start=K.N_PARAMS)
-N_PARAMS = K.N_PARAMS + len(PAR)
+""", start=len(Par))
+N_PARAMS = len(Par) + len(PAR)
 
 #: Controls of one lander per step (hinge damping [N m s/rad], ratchet engaged 0/1).
 CONTROL = _layout("CONTROL", "DAMPING1 DAMPING23 RATCHET1 RATCHET23")
@@ -97,6 +101,13 @@ ACC = _layout("ACC", """
 """)
 N_ACC = len(ACC)
 
+#: Columns of :func:`geometry_batch`'s observables: the chassis CoM's height above the ground
+#: plane [m], its normal velocity [m/s] and speed [m/s], the feet's distances from the ground
+#: [m], the stability margin [m], the chassis corners' lowest distance [m], the total CoM along
+#: the slope [m].
+OBS = _layout("OBS", "NC VN_C SPEED D1 D2 MARGIN DMIN T_G")
+N_OBS = len(OBS)
+
 #: Penetrations below this are rounding, not contact [m]: a touchdown state puts its first foot
 #: on the ground to the last bit of one arithmetic, which another may place 1e-17 m inside it,
 #: switching the ground damper on one step early (4e-9 N of spring force at this depth).
@@ -112,7 +123,7 @@ _BETA_FACTOR = 0.75  # 1 - c^2 for legs 2-3: the out-of-plane share of their rad
 
 
 # ----------------------------------------------------------------------- the dynamics --
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt, sa, ca):
     """Mass matrix and the foot kinematics of the planar lander (docs §3-4).
 
@@ -186,7 +197,7 @@ def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt
             xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2, fx1, fy1, fx2, fy2)
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _bias(cp, sp, c1, s1, c2, s2, vpsi, v1, v2, xi1, eta1, xi2, eta2, px1, py1, px2, py2, beta2,
           ml, mc, a, h, rh):
     """The velocity-product terms h(q, q') of Lagrange's equations (docs §4)."""
@@ -214,7 +225,7 @@ def _bias(cp, sp, c1, s1, c2, s2, vpsi, v1, v2, xi1, eta1, xi2, eta2, px1, py1, 
     return hx, hy, hp, h1, h2
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _soil(d, vn, dent, kgd, kun, cgd):
     """Normal force law at a foot (docs §5): the paper's spring-damper (kun = kgd) or the
     partially latching (plastic) spring, pushing only. Returns the elastic force the soil would
@@ -226,7 +237,7 @@ def _soil(d, vn, dent, kgd, kun, cgd):
     return f_free, (f_free if contact else 0.0), (cgd if contact else 0.0), dent_e
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _corner(x, y, cp, sp, u, w, sa, ca, vx, vy, vpsi, kgd, cgd):
     """A chassis corner (body point (u, w)) against the ground: the paper's spring-damper."""
     d = sa * (x + u * cp - w * sp) + ca * (y + u * sp + w * cp)
@@ -237,23 +248,23 @@ def _corner(x, y, cp, sp, u, w, sa, ca, vx, vy, vpsi, kgd, cgd):
     return d, jp, f_free, (f_free if contact else 0.0), (cgd if contact else 0.0)
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _lower_corner(cp, sp, sa, ca, rc):
     """The body abscissa (+-R_c) of the lower corner of a pair: against the ground's normal n,
     n . e_r > 0 puts the -R_c corner lower."""
     return -rc if sa * cp + ca * sp > 0.0 else rc
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _stop(phi, vphi, phi_end, kend, cend):
-    """The end stop beyond the full stroke: stiff spring-damper, pushes only (docs/model.md §4)."""
+    """The end stop beyond the full stroke (:func:`laws.end_stop`): (over, elastic torque,
+    damping)."""
     over = phi - phi_end
-    ks_free = kend * over
-    stop = over > 0.0 and ks_free + cend * vphi > 0.0
-    return over, (ks_free if stop else 0.0), (cend if stop else 0.0)
+    ks, cs = laws.end_stop(over, vphi, kend, cend)
+    return over, ks, cs
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _ldl5(a00, a10, a11, a20, a21, a22, a30, a31, a32, a33, a40, a41, a42, a43, a44):
     """LDL^T of a symmetric positive definite 5x5 matrix (lower triangle given by rows):
     the strictly lower L and the inverse pivots."""
@@ -285,7 +296,7 @@ def _ldl5(a00, a10, a11, a20, a21, a22, a30, a31, a32, a33, a40, a41, a42, a43, 
     return l10, l20, l21, l30, l31, l32, l40, l41, l42, l43, i0, i1, i2, i3, i4
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _solve5(f, b0, b1, b2, b3, b4):
     """Solve L D L^T x = b with the factors ``f`` of :func:`_ldl5`."""
     l10, l20, l21, l30, l31, l32, l40, l41, l42, l43, i0, i1, i2, i3, i4 = f
@@ -301,7 +312,7 @@ def _solve5(f, b0, b1, b2, b3, b4):
     return x0, x1, x2, x3, x4
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, dent1, dent2,
               mk1, mk2, ch1, ch2, cst):
     """Everything of one state the step needs, from scalars only (inlined in the SIMD loop).
@@ -366,7 +377,7 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
             ca * fx1 - sa * fy1, ca * fx2 - sa * fy2, xi1, eta1, xi2, eta2)
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _contact_terms(fk1, cg1, jnp1, jnt1, fk2, cg2, jnp2, jnt2, kc0, cc0, jc0, kc1, cc1, jc1,
                    sa, ca):
     """The contacts' elastic generalised forces (F J_n^T summed, feet 2-3 twice) and their
@@ -384,23 +395,23 @@ def _contact_terms(fk1, cg1, jnp1, jnt1, fk2, cg2, jnp2, jnt2, kc0, cc0, jc0, kc
             sa * g2 * jnt2, ca * g2 * jnt2, g2 * jnp2 * jnt2, g2 * jnt2 * jnt2)
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _constants(p):
     """The constants tuple of :func:`_dynamics` from a parameter row."""
     mc = p[PAR.CHASSIS_MASS]
-    ml = p[K.P_ML]
-    return (mc, ml, p[K.P_A], p[K.P_JQ], p[PAR.AXIAL_INERTIA], p[PAR.PITCH_INERTIA],
-            p[PAR.COM_HEIGHT], p[PAR.HINGE_RADIUS], p[K.P_S], mc + 3.0 * ml, p[K.P_G],
-            p[K.P_KGD], p[K.P_CGD], p[PAR.UNLOADING_STIFFNESS], p[PAR.SLOPE_SIN],
-            p[PAR.SLOPE_COS], p[K.P_PHI_END], p[K.P_KEND], p[K.P_CEND],
+    ml = p[Par.ML]
+    return (mc, ml, p[Par.A], p[Par.JQ], p[PAR.AXIAL_INERTIA], p[PAR.PITCH_INERTIA],
+            p[PAR.COM_HEIGHT], p[PAR.HINGE_RADIUS], p[Par.S], mc + 3.0 * ml, p[Par.G],
+            p[Par.KGD], p[Par.CGD], p[PAR.UNLOADING_STIFFNESS], p[PAR.SLOPE_SIN],
+            p[PAR.SLOPE_COS], p[Par.PHI_END], p[Par.KEND], p[Par.CEND],
             p[PAR.CORNER_RADIUS], p[PAR.CORNER_BOTTOM], p[PAR.CORNER_TOP],
             1.0 / (mc + 3.0 * ml), p[PAR.SLOPE_SIN] / p[PAR.SLOPE_COS])
 
 
-@nb.njit(**_jit)
+@_cached
 def _trig(st, p):
     """(cos, sin) of the pitch and of both leg angles, libm's (for the non-SIMD paths)."""
-    th0 = p[K.P_TH0]
+    th0 = p[Par.TH0]
     psi = st[STATE.PITCH]
     t1 = th0 + st[STATE.PHI1]
     t2 = th0 + st[STATE.PHI23]
@@ -408,7 +419,7 @@ def _trig(st, p):
             math.sin(t2))
 
 
-@nb.njit(**_jit)
+@_cached
 def _state_dynamics(st, p, tables, ch1, ch2):
     """:func:`_dynamics` of a state row (libm trig, the spring law of the first core)."""
     cp, sp, c1, s1, c2, s2 = _trig(st, p)
@@ -420,7 +431,7 @@ def _state_dynamics(st, p, tables, ch1, ch2):
                      mk1, mk2, ch1, ch2, _constants(p))
 
 
-@nb.njit(**_jit)
+@_cached
 def continuous_accelerations(st, p, tables, ch1, ch2, mu_scale):
     """q'' of the continuous model, the feet's normal forces and friction (docs §5).
 
@@ -439,14 +450,14 @@ def continuous_accelerations(st, p, tables, ch1, ch2, mu_scale):
      eta2) = r
     sa = p[PAR.SLOPE_SIN]
     ca = p[PAR.SLOPE_COS]
-    mt = p[PAR.CHASSIS_MASS] + 3.0 * p[K.P_ML]
+    mt = p[PAR.CHASSIS_MASS] + 3.0 * p[Par.ML]
     vx, vy, vp, v1, v2 = (st[STATE.VX], st[STATE.VY], st[STATE.VPITCH], st[STATE.VPHI1],
                           st[STATE.VPHI23])
     vn0 = sa * vx + ca * vy
     n1 = fk1 - cg1 * (vn0 + jnp1 * vp + jnt1 * v1)
     n2 = fk2 - cg2 * (vn0 + jnp2 * vp + jnt2 * v2)
-    mu = p[K.P_MU] * mu_scale
-    vtol = p[K.P_VTOL]
+    mu = p[Par.MU] * mu_scale
+    vtol = p[Par.VTOL]
     vt0 = ca * vx - sa * vy
     u1 = vt0 + jtp1 * vp + jtt1 * v1
     u2 = vt0 + jtp2 * vp + jtt2 * v2
@@ -467,7 +478,7 @@ def continuous_accelerations(st, p, tables, ch1, ch2, mu_scale):
     return ax, ay, ap, a1, a2, n1, n2, f1, f2t, f2z, fc
 
 
-@nb.njit(**_jit)
+@_cached
 def _energy_one(st, p, tables, ch1, ch2, dt):
     """Kinetic, gravitational and elastic energy of one lander (velocity synchronised to the
     positions, ``v + dt/2 a``, as the first core), and the soil's plastic dissipation so far."""
@@ -496,8 +507,7 @@ def _energy_one(st, p, tables, ch1, ch2, dt):
     elastic = spring_torque(sync[STATE.PHI1], p, tables)[1]
     elastic += 2.0 * spring_torque(sync[STATE.PHI23], p, tables)[1]
     for k, w in ((STATE.PHI1, 1.0), (STATE.PHI23, 2.0)):
-        over = sync[k] - phi_end
-        elastic += w * 0.5 * kend * over * over if over > 0.0 else 0.0
+        elastic += w * laws.end_stop_potential(sync[k] - phi_end, kend)
     plastic = 0.0
     for d, dent, w in ((d1, sync[STATE.DENT1], 1.0), (d2, sync[STATE.DENT23], 2.0)):
         f_free, _, _, dent_e = _soil(d, 0.0, dent, kgd, kun, cgd)
@@ -507,11 +517,11 @@ def _energy_one(st, p, tables, ch1, ch2, dt):
     uc = _lower_corner(cp, sp, sa, ca, rc)
     for zc in (zb, zt):
         dc = _corner(x, y, cp, sp, uc, zc, sa, ca, 0.0, 0.0, 0.0, kgd, cgd)[0]
-        elastic += 0.5 * kgd * dc * dc if dc < 0.0 else 0.0
+        elastic += laws.ground_potential(dc, kgd)
     return kinetic, gravity, elastic, plastic
 
 
-@nb.njit(**_jit)
+@_cached
 def energy_batch(state, params, tables, controls, dt, out):
     """(N, 4): kinetic, gravitational and elastic energy [J] of each lander, and the energy its
     plastic soil has dissipated so far. ``dt``: the step the state was advanced with (0 for a
@@ -523,7 +533,7 @@ def energy_batch(state, params, tables, controls, dt, out):
             out[i, k] = e[k]
 
 
-@nb.njit(**_jit)
+@_cached
 def start_leapfrog(state, params, tables, controls, dt):
     """Turn exact initial velocities into the half-step velocities the integrator stores."""
     for i in range(state.shape[0]):
@@ -533,7 +543,7 @@ def start_leapfrog(state, params, tables, controls, dt):
             state[i, V0 + k] -= 0.5 * dt * r[k]
 
 
-@nb.njit(**_jit)
+@_cached
 def accelerations_batch(state, params, tables, controls, mu_scale, out):
     """(N, 11): :func:`continuous_accelerations` of each lander (for references and tests)."""
     for i in range(state.shape[0]):
@@ -543,7 +553,7 @@ def accelerations_batch(state, params, tables, controls, mu_scale, out):
             out[i, k] = r[k]
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _observe(x, y, cp, sp, c1, s1, c2, s2, vx, vy, vp, cst):
     """The landing's observables of one configuration (docs §7): the chassis CoM's height above
     the ground plane and its normal velocity, the feet's distances, the stability margin along the
@@ -596,18 +606,25 @@ def _observe(x, y, cp, sp, c1, s1, c2, s2, vx, vy, vp, cst):
     return n_c, vn_c, speed2, d1, d2, margin, dmin, t_g
 
 
-@nb.njit(**_jit)
+@_cached
 def geometry_batch(state, params, out):
-    """(N, 8): the observables of :func:`_observe` for each lander's state (libm trig)."""
+    """(N, N_OBS): the observables of :func:`_observe` (columns :data:`OBS`) for each lander's
+    state (libm trig)."""
     for i in range(state.shape[0]):
         st = state[i]
         p = params[i]
         cp, sp, c1, s1, c2, s2 = _trig(st, p)
-        r = _observe(st[STATE.X], st[STATE.Y], cp, sp, c1, s1, c2, s2, st[STATE.VX],
-                     st[STATE.VY], st[STATE.VPITCH], _constants(p))
-        for k in range(8):
-            out[i, k] = r[k]
-        out[i, 2] = math.sqrt(r[2])  # the speed
+        n_c, vn_c, speed2, d1, d2, margin, dmin, t_g = _observe(
+            st[STATE.X], st[STATE.Y], cp, sp, c1, s1, c2, s2, st[STATE.VX], st[STATE.VY],
+            st[STATE.VPITCH], _constants(p))
+        out[i, OBS.NC] = n_c
+        out[i, OBS.VN_C] = vn_c
+        out[i, OBS.SPEED] = math.sqrt(speed2)
+        out[i, OBS.D1] = d1
+        out[i, OBS.D2] = d2
+        out[i, OBS.MARGIN] = margin
+        out[i, OBS.DMIN] = dmin
+        out[i, OBS.T_G] = t_g
 
 
 # ------------------------------------------------------------------ the SIMD block loop --
@@ -630,7 +647,7 @@ _S0 = int(R.S_X)  # the state rows start here, in STATE's order
 _A0 = int(R.A_T)  # the accumulator rows, in ACC's order
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _consts_sc(sc, j):
     """The constants tuple of :func:`_dynamics` from the scratch block (as :func:`_constants`)."""
     return (sc[R.MC, j], sc[R.ML, j], sc[R.A, j], sc[R.JQ, j], sc[R.IAX, j], sc[R.IC, j],
@@ -640,7 +657,7 @@ def _consts_sc(sc, j):
             sc[R.TA, j])
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _position_metrics(sc, j, n_c, d1, d2, margin, dmin, speed2):
     """Metrics of the state lander ``j`` has reached (at the start of a substep, or at the end
     of a call), from its observables: the chassis CoM's height above the ground ``n_c``, the
@@ -687,7 +704,7 @@ def _position_metrics(sc, j, n_c, d1, d2, margin, dmin, speed2):
     sc[R.A_T_UNSETTLED, j] = t if unsettled else sc[R.A_T_UNSETTLED, j]
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _observed_metrics(sc, j):
     """:func:`_position_metrics` of lander ``j``'s state, its observables computed afresh."""
     n_c, vn_c, speed2, d1, d2, margin, dmin, t_g = _observe(
@@ -697,7 +714,7 @@ def _observed_metrics(sc, j):
     _position_metrics(sc, j, n_c, d1, d2, margin, dmin, speed2)
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _rotate(c, s, d):
     """(cos, sin) of an angle turned by the small angle ``d`` (7th-order series, exact to 1e-17
     for |d| < 0.02; larger turns are flagged and recomputed)."""
@@ -707,7 +724,7 @@ def _rotate(c, s, d):
     return c * cd - s * sd, s * cd + c * sd
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _solve3(b00, b01, b02, b10, b11, b12, b20, b21, b22, r0, r1, r2):
     """x of the 3x3 system B x = r (Cramer's rule; B is close to the identity here)."""
     m00 = b11 * b22 - b12 * b21
@@ -724,7 +741,7 @@ def _solve3(b00, b01, b02, b10, b11, b12, b20, b21, b22, r0, r1, r2):
             (m20 * r0 + m21 * r1 + m22 * r2) * inv)
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _friction_residual(u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2,
                        vtol, dt):
     """The implicit friction equations at the feet's velocities ``u`` after the step (docs §6):
@@ -761,7 +778,7 @@ def _friction_residual(u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, 
     return g1 * g1 + 2.0 * (g2 * g2 + g3 * g3), x1, x2, x3, f1, f2, f3
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _solve5_last(f, b4):
     """Solve L D L^T x = b4 e_4 (the unit vector of the last coordinate, varphi_23)."""
     l10, l20, l21, l30, l31, l32, l40, l41, l42, l43, i0, i1, i2, i3, i4 = f
@@ -773,7 +790,7 @@ def _solve5_last(f, b4):
     return x0, x1, x2, x3, x4
 
 
-@nb.njit(**_jit)
+@_cached
 def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
 
@@ -800,18 +817,18 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         cst = _constants(p)
         for k in range(_N_CONST):
             sc[R.MC + k, j] = cst[k]
-        row = int(p[K.P_TABLE])
-        sc[R.MU, j] = p[K.P_MU]
-        sc[R.VTOL, j] = p[K.P_VTOL]
-        sc[R.TH0, j] = p[K.P_TH0]
-        sc[R.CODE, j] = p[K.P_SPRING]
-        sc[R.PRE, j] = _TWO_OVER_PI * p[K.P_M0]
-        sc[R.KLIN, j] = p[K.P_K]
-        sc[R.F, j] = p[K.P_F]
+        row = int(p[Par.TABLE])
+        sc[R.MU, j] = p[Par.MU]
+        sc[R.VTOL, j] = p[Par.VTOL]
+        sc[R.TH0, j] = p[Par.TH0]
+        sc[R.CODE, j] = p[Par.SPRING]
+        sc[R.PRE, j] = laws.preload_amplitude(p[Par.M0])
+        sc[R.KLIN, j] = p[Par.K]
+        sc[R.F, j] = p[Par.F]
         sc[R.ROW0, j] = row * 2 * n_table
-        sc[R.INV_H, j] = 1.0 / p[K.P_TABLE_DPHI]
-        sc[R.END_EXCESS, j] = tables[row, 0, n_table - 1] - p[K.P_M0]
-        sc[R.M0, j] = p[K.P_M0]
+        sc[R.INV_H, j] = 1.0 / p[Par.TABLE_DPHI]
+        sc[R.END_EXCESS, j] = tables[row, 0, n_table - 1] - p[Par.M0]
+        sc[R.M0, j] = p[Par.M0]
         sc[R.CH1, j] = controls[i, CONTROL.DAMPING1]
         sc[R.CH2, j] = controls[i, CONTROL.DAMPING23]
         sc[R.R1, j] = 1.0 if controls[i, CONTROL.RATCHET1] != 0.0 else 0.0
@@ -823,19 +840,18 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         psi = sc[R.S_PITCH, j]
         t1 = sc[R.TH0, j] + sc[R.S_PHI1, j]
         t2 = sc[R.TH0, j] + sc[R.S_PHI23, j]
-        cp, sp = _cos_sin(psi)
-        c1, s1 = _cos_sin(t1)
-        c2, s2 = _cos_sin(t2)
+        cp, sp = laws.cos_sin(psi)
+        c1, s1 = laws.cos_sin(t1)
+        c2, s2 = laws.cos_sin(t2)
         sc[R.CP, j] = cp
         sc[R.SP, j] = sp
         sc[R.C1, j] = c1
         sc[R.S1, j] = s1
         sc[R.C2, j] = c2
         sc[R.S2, j] = s2
-        small = abs(psi) <= SINCOS_MAX_ARG and abs(t1) <= SINCOS_MAX_ARG and abs(t2) <= SINCOS_MAX_ARG
+        small = abs(psi) <= laws.SINCOS_MAX_ARG and abs(t1) <= laws.SINCOS_MAX_ARG and abs(t2) <= laws.SINCOS_MAX_ARG
         sc[R.BIG, j] = 0.0 if small else 1.0  # (NaN included)
     inv_dt = 1.0 / dt
-    x_last = float(n_table - 1)
     for _ in range(n_substeps):
         # libm's (cos, sin) where the last step turned too far for the series; the drum table
         # lookups of both legs (gathers, kept out of the SIMD loops), as the first core
@@ -843,15 +859,9 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             if sc[R.BIG, j] != 0.0:
                 _libm_trig(sc, j)
             for leg in range(2):
-                x = sc[R.S_PHI1 + leg, j] * sc[R.INV_H, j]
-                xc = x if x < x_last else x_last
-                xc = xc if xc > 0.0 else 0.0
-                k = int(xc)
-                k = k if k < n_table - 2 else n_table - 2
-                o = int(sc[R.ROW0, j]) + k
-                d0 = flat[o]
-                sc[R.DRUM1 + leg, j] = (sc[R.END_EXCESS, j] if x >= x_last
-                                        else d0 - sc[R.M0, j] + (flat[o + 1] - d0) * (x - k))
+                sc[R.DRUM1 + leg, j] = laws.drum_excess(
+                    sc[R.S_PHI1 + leg, j] * sc[R.INV_H, j], flat, int(sc[R.ROW0, j]), n_table,
+                    sc[R.M0, j], sc[R.END_EXCESS, j])
         for j in range(m):
             code = sc[R.CODE, j]
             pre = sc[R.PRE, j]
@@ -859,10 +869,10 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             f = sc[R.F, j]
             phi1 = sc[R.S_PHI1, j]
             phi2 = sc[R.S_PHI23, j]
-            sc[R.MK1, j] = _spring_law(code, phi1, klin * phi1, pre * _atan(f * phi1),
-                                       sc[R.DRUM1, j])
-            sc[R.MK2, j] = _spring_law(code, phi2, klin * phi2, pre * _atan(f * phi2),
-                                       sc[R.DRUM2, j])
+            sc[R.MK1, j] = laws.spring_select(code, phi1, klin * phi1,
+                                              laws.preload_torque(phi1, pre, f), sc[R.DRUM1, j])
+            sc[R.MK2, j] = laws.spring_select(code, phi2, klin * phi2,
+                                              laws.preload_torque(phi2, pre, f), sc[R.DRUM2, j])
         for j in range(m):
             _kick(sc, j, dt)
         for j in range(m):  # the metrics of the state reached, from the kick's geometry
@@ -890,11 +900,11 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             acc[i, ACC.NONFINITE] = 1.0  # frozen from now on; the caller raises
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _libm_trig(sc, j):
-    cp, sp = _cos_sin_scalar(sc[R.S_PITCH, j])
-    c1, s1 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI1, j])
-    c2, s2 = _cos_sin_scalar(sc[R.TH0, j] + sc[R.S_PHI23, j])
+    cp, sp = laws.cos_sin_any(sc[R.S_PITCH, j])
+    c1, s1 = laws.cos_sin_any(sc[R.TH0, j] + sc[R.S_PHI1, j])
+    c2, s2 = laws.cos_sin_any(sc[R.TH0, j] + sc[R.S_PHI23, j])
     sc[R.CP, j] = cp
     sc[R.SP, j] = sp
     sc[R.C1, j] = c1
@@ -903,7 +913,7 @@ def _libm_trig(sc, j):
     sc[R.S2, j] = s2
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _kick(sc, j, dt):
     """The kick of one substep: implicit damping, implicit friction, the ratchets, the ledger."""
     x = sc[R.S_X, j]
@@ -1145,7 +1155,7 @@ def _kick(sc, j, dt):
     sc[R.A_PULLED23, j] = 1.0 if n2 < 0.0 else 0.0
 
 
-@nb.njit(inline="always", **_jit)
+@nb.njit(**INLINE)
 def _substep_drift(sc, j, dt, inv_dt):
     """The payload's acceleration over the substep, E_d and the inversion point; the drift."""
     vx = sc[R.S_VX, j]
@@ -1219,7 +1229,7 @@ def _substep_drift(sc, j, dt, inv_dt):
     sc[R.BIG, j] = 0.0 if small else 1.0
 
 
-@nb.njit(**_jit)
+@_cached
 def _step_serial(state, acc, params, tables, controls, active, n_substeps, dt):
     n = state.shape[0]
     for lo in range(0, n, BLOCK):
@@ -1227,7 +1237,7 @@ def _step_serial(state, acc, params, tables, controls, active, n_substeps, dt):
                   n_substeps, dt)
 
 
-@nb.njit(parallel=True, **_jit)
+@cached_njit(laws, layout, K, parallel=True)
 def _step_parallel(state, acc, params, tables, controls, active, n_substeps, dt):
     n = state.shape[0]
     for b in nb.prange((n + BLOCK - 1) // BLOCK):
@@ -1263,7 +1273,7 @@ REF_OUT = _layout("REF_OUT", "ACC_N ACC_MAG FN_MAX FN_TOTAL")
 N_REF_OUT = len(REF_OUT)
 
 
-@nb.njit(**_jit)
+@_cached
 def reference_rhs(x, p, tables, ch1, ch2, dxdt, extra):
     """The continuous model's derivative of the reference's extended state ``x`` (N_REF,): q', q'',
     the dents' growth, the dissipation rates and E_d's rate (docs §9). ``extra`` (len(REF_OUT),)."""
@@ -1278,8 +1288,8 @@ def reference_rhs(x, p, tables, ch1, ch2, dxdt, extra):
     sa = p[PAR.SLOPE_SIN]
     ca = p[PAR.SLOPE_COS]
     h = p[PAR.COM_HEIGHT]
-    mt = p[PAR.CHASSIS_MASS] + 3.0 * p[K.P_ML]
-    kend = p[K.P_KEND]
+    mt = p[PAR.CHASSIS_MASS] + 3.0 * p[Par.ML]
+    kend = p[Par.KEND]
     vx, vy, vp, v1, v2 = (x[STATE.VX], x[STATE.VY], x[STATE.VPITCH], x[STATE.VPHI1],
                           x[STATE.VPHI23])
     vn0 = sa * vx + ca * vy
@@ -1287,8 +1297,8 @@ def reference_rhs(x, p, tables, ch1, ch2, dxdt, extra):
     vn2 = vn0 + jnp2 * vp + jnt2 * v2
     n1 = fk1 - cg1 * vn1
     n2 = fk2 - cg2 * vn2
-    mu = p[K.P_MU]
-    vtol = p[K.P_VTOL]
+    mu = p[Par.MU]
+    vtol = p[Par.VTOL]
     vt0 = ca * vx - sa * vy
     u1 = vt0 + jtp1 * vp + jtt1 * v1
     u2 = vt0 + jtp2 * vp + jtt2 * v2
@@ -1343,7 +1353,7 @@ def reference_rhs(x, p, tables, ch1, ch2, dxdt, extra):
     extra[REF_OUT.FN_TOTAL] = fn_total
 
 
-@nb.njit(**_jit)
+@_cached
 def reference_samples(xs, p, tables, ch1, ch2, out):
     """:func:`reference_rhs`'s extra outputs at many states ``xs`` (T, N_REF) into ``out``."""
     dxdt = np.empty(N_REF)

@@ -127,14 +127,14 @@ def landing_constants(params: PlanarLanderParams, state0: np.ndarray, row: np.nd
                       time_from_release_s: float) -> np.ndarray:
     """The row of per-landing constants :func:`metrics_array` takes, from the exact touchdown
     state ``state0`` and the lander's parameter ``row``."""
-    obs = np.empty((1, 8))
+    obs = np.empty((1, PK.N_OBS))
     PK.geometry_batch(state0[None, :], row[None, :], obs)
     sa, ca = math.sin(params.slope_rad), math.cos(params.slope_rad)
     h = params.chassis_com_height_m
     psi, vp = state0[PK.STATE.PITCH], state0[PK.STATE.VPITCH]
     vcx = state0[PK.STATE.VX] - h * vp * math.cos(psi)
     vcy = state0[PK.STATE.VY] - h * vp * math.sin(psi)
-    v_n = -obs[0, 1]
+    v_n = -obs[0, PK.OBS.VN_C]
     c = np.zeros(N_CONST)
     c[CONST.TOUCHDOWN_TIME] = time_from_release_s
     c[CONST.TOUCHDOWN_NORMAL_SPEED] = v_n
@@ -144,8 +144,8 @@ def landing_constants(params: PlanarLanderParams, state0: np.ndarray, row: np.nd
     c[CONST.PITCH_RATE] = vp
     c[CONST.BEST_POSSIBLE] = v_n * v_n / (2.0 * params.leg.available_stroke_m)
     c[CONST.DROP_HEIGHT] = params.leg.effective_drop_height_m
-    c[CONST.N_TOUCHDOWN] = obs[0, 0]
-    c[CONST.T_TOUCHDOWN] = obs[0, 7]
+    c[CONST.N_TOUCHDOWN] = obs[0, PK.OBS.NC]
+    c[CONST.T_TOUCHDOWN] = obs[0, PK.OBS.T_G]
     c[CONST.G_NORMAL] = params.leg.gravity_m_s2 * ca
     del sa
     return c
@@ -157,7 +157,7 @@ def metrics_array(acc: np.ndarray, constants: np.ndarray, energy0: np.ndarray,
     """(k, N_METRICS): every PlanarMetrics field of k landers, in field order (flags 0/1).
 
     ``acc`` (k, N_ACC), ``constants`` (k, N_CONST), ``energy0``, ``energy_now`` (kinetic +
-    gravitational + elastic now) and ``plastic`` (the soil's dissipation) (k,) [J], ``final`` (k, 8)
+    gravitational + elastic now) and ``plastic`` (the soil's dissipation) (k,) [J], ``final`` (k, N_OBS)
     the observables of the final state (``planar_kernel.geometry_batch``), ``state`` (k, N_STATE).
     """
     a = np.asarray(acc, dtype=float)
@@ -230,7 +230,7 @@ def metrics_array(acc: np.ndarray, constants: np.ndarray, energy0: np.ndarray,
         o[:, M.MAX_PITCH] = a[:, A.PITCH_MAX]
         o[:, M.MAX_PITCH_RATE] = a[:, A.PITCH_RATE_MAX]
         o[:, M.FINAL_PITCH] = state[:, PK.STATE.PITCH]
-        o[:, M.SLIDE_DISTANCE] = final[:, 7] - c[:, C.T_TOUCHDOWN]
+        o[:, M.SLIDE_DISTANCE] = final[:, PK.OBS.T_G] - c[:, C.T_TOUCHDOWN]
         o[:, M.TIPPED_OVER] = tipped
         o[:, M.TIP_OVER_TIME] = np.where(tipped, a[:, A.T_TIP], np.nan)
         o[:, M.MIN_STABILITY_MARGIN] = a[:, A.MARGIN_MIN]

@@ -217,7 +217,7 @@ def initial_acc(params: PlanarLanderParams, state: np.ndarray, tables: np.ndarra
     acc[PK.ACC.N_INV] = np.nan
     acc[PK.ACC.N_MIN] = np.inf
     acc[PK.ACC.MARGIN_MIN] = np.inf
-    obs = np.empty((1, 8))
+    obs = np.empty((1, PK.N_OBS))
     PK.geometry_batch(state[None, :], row[None, :], obs)
-    acc[PK.ACC.MARGIN_LAST] = obs[0, 5]
+    acc[PK.ACC.MARGIN_LAST] = obs[0, PK.OBS.MARGIN]
     return acc

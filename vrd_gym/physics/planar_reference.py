@@ -88,7 +88,7 @@ def reference_landing(
     PK.reference_samples(xs, row, tab, c, c, samples)
     states = np.ascontiguousarray(xs[:, : PK.N_STATE])
     rows = np.broadcast_to(row, (t.size, row.size)).copy()
-    obs = np.empty((t.size, 8))
+    obs = np.empty((t.size, PK.N_OBS))
     PK.geometry_batch(states, rows, obs)
     # an accumulator row with the kernel's definitions, from the samples
     A = PK.ACC
@@ -103,7 +103,7 @@ def reference_landing(
                                ("W_FRICTION", "W_FRICTION"), ("W_STOP", "W_STOP"),
                                ("W_BODY", "W_BODY")):
         a[A[acc_name]] = end[PK.REF[ref_name]]
-    n_c = obs[:, 0]
+    n_c = obs[:, PK.OBS.NC]
     a[A.N_MIN] = n_c.min()
     phi1 = states[:, PK.STATE.PHI1]
     phi2 = states[:, PK.STATE.PHI23]
@@ -114,18 +114,18 @@ def reference_landing(
         over = np.flatnonzero(phi > stroke)
         a[flag] = float(over.size > 0)
         a[when] = t[over[0]] if over.size else -1.0
-    crash = np.flatnonzero(obs[:, 6] <= 0.0)
+    crash = np.flatnonzero(obs[:, PK.OBS.DMIN] <= 0.0)
     a[A.CRASHED] = float(crash.size > 0)
     a[A.T_CRASH] = t[crash[0]] if crash.size else -1.0
     a[A.PITCH_MAX] = np.abs(states[:, PK.STATE.PITCH]).max()
     a[A.PITCH_RATE_MAX] = np.abs(states[:, PK.STATE.VPITCH]).max()
-    margin = obs[:, 5]
+    margin = obs[:, PK.OBS.MARGIN]
     a[A.MARGIN_MIN] = margin.min()
-    on_ground = (obs[1:, 3] < 0.0) | (obs[1:, 4] < 0.0)
+    on_ground = (obs[1:, PK.OBS.D1] < 0.0) | (obs[1:, PK.OBS.D2] < 0.0)
     tips = np.flatnonzero(on_ground & (margin[1:] < 0.0) & (margin[1:] < margin[:-1]))
     a[A.TIPPED] = float(tips.size > 0)
     a[A.T_TIP] = t[1 + tips[0]] if tips.size else -1.0
-    unsettled = np.flatnonzero((obs[:, 2] >= params.settle_speed_m_s)
+    unsettled = np.flatnonzero((obs[:, PK.OBS.SPEED] >= params.settle_speed_m_s)
                                | (np.abs(states[:, PK.STATE.VPITCH])
                                   >= params.settle_pitch_rate_rad_s))
     a[A.T_UNSETTLED] = t[unsettled[-1]] if unsettled.size else 0.0
@@ -134,16 +134,16 @@ def reference_landing(
     if sol.t_events[0].size:
         t_inv = float(sol.t_events[0][0])
         x_inv = sol.y_events[0][0]
-        obs_inv = np.empty((1, 8))
+        obs_inv = np.empty((1, PK.N_OBS))
         PK.geometry_batch(x_inv[None, : PK.N_STATE].copy(), row[None, :], obs_inv)
         a[A.INVERTED] = 1.0
         a[A.T_INV] = t_inv
-        a[A.N_INV] = obs_inv[0, 0]
+        a[A.N_INV] = obs_inv[0, PK.OBS.NC]
         a[A.ED] = x_inv[PK.REF.ED]
         before = t <= t_inv
         a[A.PEAK_DEC_STROKE] = acc_n[before].max()
-        a[A.N_MAX_POST] = max(n_c[~before].max(initial=-np.inf), obs_inv[0, 0])
-        a[A.LIFTOFF] = float(np.any((obs[~before, 3] > 0.0) | (obs[~before, 4] > 0.0)))
+        a[A.N_MAX_POST] = max(n_c[~before].max(initial=-np.inf), obs_inv[0, PK.OBS.NC])
+        a[A.LIFTOFF] = float(np.any((obs[~before, PK.OBS.D1] > 0.0) | (obs[~before, PK.OBS.D2] > 0.0)))
     else:
         a[A.PEAK_DEC_STROKE] = acc_n.max()
         a[A.ED] = end[PK.REF.ED]
@@ -151,7 +151,7 @@ def reference_landing(
     e = np.empty((2, 4))
     two = np.stack([td.state, end[: PK.N_STATE]])
     PK.energy_batch(two, np.stack([row, row]), tab, np.repeat(controls, 2, 0), 0.0, e)
-    final_obs = np.empty((1, 8))
+    final_obs = np.empty((1, PK.N_OBS))
     PK.geometry_batch(end[None, : PK.N_STATE].copy(), row[None, :], final_obs)
     const = landing_constants(params, td.state, row, td.time_from_release_s)
     m = metrics_array(a[None, :], const[None, :], np.array([e[0, :3].sum()]),
