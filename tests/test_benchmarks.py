@@ -21,26 +21,31 @@ def positive(x) -> bool:
     return isinstance(x, float) and math.isfinite(x) and x > 0.0
 
 
-@pytest.mark.slow
 def test_bench_physics_reports_every_figure(capsys):
-    res = bench_physics.run(repeats=1)
+    res = bench_physics.run(quick=True)  # the small scale: every figure, in a few seconds
+    assert res["quick"] and res["sizes"][0] == 1
     for spring in ("vrd", "linear"):
-        for n in (1, 1024):
+        for n in res["sizes"]:
             for key in ("ns_per_lander_substep", "substeps_per_s"):
                 assert positive(res[f"{spring}_N{n}_{key}"]), (spring, n, key)
+    assert positive(res[f"vrd_N{res['sizes'][1]}_one_thread_ns_per_lander_substep"])
     for key in ("drops_per_s", "batched_drops_per_s", "reference_drop_s", "speedup_vs_reference"):
         assert positive(res[key])
-    # the timed drop is the core's default drop
+    # the timed drop is the core's default step over the run's duration
     assert res["substeps_per_drop"] == round(res["duration_s"] / res["sim_dt"])
     assert res["threads"] >= 1 and res["cpu_count"] >= 1
-    for spring, friction in (("vrd", 0.0), ("linear", 0.0), ("vrd", 0.3)):
-        for n in (1, 1024):
+    for spring, friction in bench_physics.PLANAR_CASES:
+        for n in res["sizes"]:
             key = f"planar_{spring}_mu{friction:g}_N{n}"
             for suffix in ("_ns_per_lander_substep", "_one_third_ns_per_lander_substep",
                            "_ratio_to_one_third"):
                 assert positive(res[key + suffix]), key + suffix
     for key in ("planar_landing_s", "planar_reference_landing_s", "planar_speedup_vs_reference"):
         assert positive(res[key])
+    assert res["planar_substeps_per_landing"] == round(res["duration_s"] / res["planar_sim_dt"])
+    bench_physics._print(res)  # the table prints from the result alone, every figure in it
+    out = capsys.readouterr().out
+    assert "smoke run" in out and "speed-up over the scipy reference" in out
 
 
 @pytest.mark.slow
