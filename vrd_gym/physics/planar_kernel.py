@@ -113,7 +113,8 @@ N_OBS = len(OBS)
 #: switching the ground damper on one step early (4e-9 N of spring force at this depth).
 CONTACT_ROUNDING_M = 1e-12
 
-#: Newton iterations of the implicit friction law per substep (docs §6).
+#: Newton iterations of the implicit friction law per substep (docs §6; the kick calls
+#: :func:`_newton_step` this many times).
 FRICTION_NEWTON_STEPS = 3
 
 #: Legs 2 and 3 in the body frame: radial direction (-1/2, +-sqrt(3)/2) (in-plane, out-of-plane).
@@ -779,6 +780,21 @@ def _friction_residual(u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, 
 
 
 @nb.njit(**INLINE)
+def _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt):
+    """One Newton iteration of the implicit friction from ``b`` = (the iterate, its step, the
+    best forces so far and their residual): the next iterate, its step, and the best forces."""
+    n1_, n2_, n3_, x1, x2, x3, f1, f2, f3, r_best = b
+    n1_ = n1_ + x1
+    n2_ = n2_ + x2
+    n3_ = n3_ + x3
+    r, x1, x2, x3, g1_, g2_, g3_ = _friction_residual(
+        n1_, n2_, n3_, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    better = r < r_best
+    return (n1_, n2_, n3_, x1, x2, x3, g1_ if better else f1, g2_ if better else f2,
+            g3_ if better else f3, r if better else r_best)
+
+
+@nb.njit(**INLINE)
 def _solve5_last(f, b4):
     """Solve L D L^T x = b4 e_4 (the unit vector of the last coordinate, varphi_23)."""
     l10, l20, l21, l30, l31, l32, l40, l41, l42, l43, i0, i1, i2, i3, i4 = f
@@ -1040,20 +1056,12 @@ def _kick(sc, j, dt):
     # smallest residual, so that the iteration can only improve on the linearisation
     r_best, x1, x2, x3, f1, f2t, f2z = _friction_residual(
         u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    n1_ = u1
-    n2_ = u2
-    n3_ = u3
-    for _ in range(FRICTION_NEWTON_STEPS):
-        n1_ = n1_ + x1
-        n2_ = n2_ + x2
-        n3_ = n3_ + x3
-        r, x1, x2, x3, g1_, g2_, g3_ = _friction_residual(
-            n1_, n2_, n3_, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-        better = r < r_best
-        f1 = g1_ if better else f1
-        f2t = g2_ if better else f2t
-        f2z = g3_ if better else f2z
-        r_best = r if better else r_best
+    # (unrolled: a loop here keeps the compiler from vectorising the kick over the landers)
+    b = (u1, u2, u3, x1, x2, x3, f1, f2t, f2z, r_best)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    f1, f2t, f2z = b[6], b[7], b[8]
     h1 = dt * f1
     h2 = 2.0 * dt * f2t
     h3 = 2.0 * dt * f2z
