@@ -10,6 +10,7 @@ rest of the package runs without them.
 
 from __future__ import annotations
 
+import io
 import json
 import pickle
 import zipfile
@@ -96,6 +97,34 @@ class AgentPolicy(Policy):
         self._step += 1
         return held.copy()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The policy as data another process can load (a Ray task's worker): the model as
+        stable-baselines3 saves it, the normaliser as its pickle (bit for bit the same
+        actions)."""
+        state = dict(self.__dict__)
+        buf = io.BytesIO()
+        self.model.save(buf)
+        state["model"] = (type(self.model), buf.getvalue())
+        if self.normalizer is not None:
+            # a VecNormalize that was loaded from its file lacks what its own pickling
+            # removes: pickle a copy that has them
+            norm = object.__new__(type(self.normalizer))
+            norm.__dict__.update({"venv": None, "class_attributes": {}, "returns": None,
+                                  **self.normalizer.__dict__})
+            state["normalizer"] = pickle.dumps(norm)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # torch and stable-baselines3 (the train extra) are needed to load an agent
+        import torch  # noqa: PLC0415
+
+        torch.set_num_threads(1)  # inference on small batches: threads only add overhead
+        cls, blob = state["model"]
+        state = {**state, "model": cls.load(io.BytesIO(blob), device="cpu")}
+        if state.get("normalizer") is not None:
+            state["normalizer"] = pickle.loads(state["normalizer"])  # noqa: S301 - our own
+        self.__dict__.update(state)
+
     def _stacked(self, o: np.ndarray) -> np.ndarray:
         d = o.shape[-1]
         stack = self._stack
@@ -139,18 +168,27 @@ def _model_data(model_path: Path) -> dict[str, Any]:
 
 
 def _algo_of(model_path: Path, run: Mapping[str, Any]) -> str:
-    """``ppo`` or ``sac``, from ``run.json`` beside the model or the model file's metadata."""
+    """The algorithm's name in lower case (``ppo``, ``recurrentppo``, ``tqc``), from ``run.json``
+    beside the model or the model file's metadata."""
     algo = run.get("algo")
     if algo:
         return str(algo).lower()
     data = _model_data(model_path)
     policy_class = data.get("policy_class")
     module = str(policy_class.get("__module__", "")) if isinstance(policy_class, dict) else ""
-    for algo in ("ppo", "sac", "td3", "a2c", "ddpg"):
-        if f".{algo}." in module:
+    for folder, algo in (("ppo_recurrent", "recurrentppo"), ("ppo", "ppo"), ("sac", "sac"),
+                         ("td3", "td3"), ("a2c", "a2c"), ("ddpg", "ddpg"), ("tqc", "tqc"),
+                         ("trpo", "trpo"), ("ars", "ars"), ("crossq", "crossq")):
+        if f".{folder}." in module:
             return algo
     raise ValueError(f"{model_path}: cannot tell the algorithm; put a run.json with 'algo' "
                      "beside it")
+
+
+def _algorithm(module: Any, algo: str) -> type | None:
+    """The class of ``module`` whose name is ``algo`` in any case (``crossq``: ``CrossQ``)."""
+    names = {n.lower(): n for n in dir(module) if isinstance(getattr(module, n), type)}
+    return getattr(module, names[algo.lower()]) if algo.lower() in names else None
 
 
 def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
@@ -176,9 +214,16 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     torch.set_num_threads(1)  # inference on small batches: threads only add overhead
     import stable_baselines3 as sb3  # noqa: PLC0415
 
-    cls = getattr(sb3, algo.upper(), None)
+    cls = _algorithm(sb3, algo)
     if cls is None:
-        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3")
+        try:  # sb3-contrib's algorithms (TQC, TRPO, ARS, CrossQ), an optional dependency
+            import sb3_contrib  # noqa: PLC0415
+        except ImportError:
+            sb3_contrib = None
+        cls = _algorithm(sb3_contrib, algo) if sb3_contrib is not None else None
+    if cls is None:
+        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3 nor "
+                         "sb3-contrib")
     try:
         model = cls.load(str(model_path), device="cpu")
     except Exception as exc:  # noqa: BLE001 - whatever a damaged file makes the loader raise
