@@ -126,7 +126,8 @@ def test_render_rgb_array_and_record_video(tmp_path):
 
     env = gym.make(vrd_gym.PLANAR_ENV_ID, render_mode="rgb_array", domain="slopes",
                    max_episode_steps=40)
-    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda k: True, disable_logger=True)
+    env = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda k: True,
+                      disable_logger=True)
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8
@@ -135,7 +136,7 @@ def test_render_rgb_array_and_record_video(tmp_path):
         _, _, term, trunc, _ = env.step(np.zeros(4, np.float32))
         done = term or trunc
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list((tmp_path / "videos").glob("*.mp4"))
 
 
 def test_frames_show_the_lander_and_change():
