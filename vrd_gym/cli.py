@@ -2,22 +2,40 @@
 
 ``vrd-gym simulate`` runs one drop and summarises it; ``vrd-gym evaluate`` runs policies on the
 evaluation benchmark (:mod:`vrd_gym.benchmark`); ``vrd-gym oracle`` computes the oracle of every
-landing of the benchmark's suite (cached) and prints its statistics.
+landing of the benchmark's suite (cached) and prints its statistics; ``vrd-gym sweep`` runs a
+sweep of training runs on Ray Tune.
+
+The sweep is training, which sits above the library (``agents/`` of the repository, on top of
+stable-baselines3): the library does not import it. ``vrd-gym sweep`` hands its arguments to
+``agents.sweep`` when that package is importable (from a checkout's root, or with the checkout
+on ``PYTHONPATH``) and otherwise says so in one line.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
+from .atomic import atomic_path, check_writable_file
 from .benchmark import cli as benchmark_cli
 from .jsonsafe import json_safe
 from .params import GRAVITY_PRESETS, SPRING_MODELS, LanderParams, resolve_gravity
 from .params_planar import SOIL_MODELS, PlanarLanderParams
-from .simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, SimulationError, simulate_drop
+from .simulation import (
+    DEFAULT_DURATION_S,
+    DEFAULT_SIM_DT,
+    ENERGY_TOLERANCE,
+    EnergyBalanceWarning,
+    SimulationError,
+    energy_balance_message,
+    simulate_drop,
+)
 from .simulation_planar import DEFAULT_PLANAR_SIM_DT, simulate_planar_landing
 
 __all__ = ["main"]
@@ -80,7 +98,11 @@ def _add_simulate(sub) -> None:
         "simulate",
         help="run one drop and print its metrics",
         description="Simulate one landing of the one-third lander model (Table 2 by default), "
-                    "or with --planar of the three-legged lander on a slope.",
+                    "or with --planar of the three-legged lander on a slope. Every option is "
+                    "checked before the simulation (the step against the lander's stiffest "
+                    "vibration, the run's length, the --plot file); a one-third landing whose "
+                    "energy balance is off by more than "
+                    f"{ENERGY_TOLERANCE:.0%} of its initial energy is refused (exit status 2).",
     )
     p.add_argument("--spring", choices=SPRING_MODELS, default="vrd", help="spring model (Sec 3.3)")
     p.add_argument("--undamped", action="store_true", help="no hinge damping (c = 0)")
@@ -125,7 +147,8 @@ def _add_simulate(sub) -> None:
                    metavar="S", help=f"time simulated after touchdown [s] (default {DEFAULT_DURATION_S:g})")
     p.add_argument("--plot", metavar="FILE.png",
                    help="write y_G and y_G'' against time (with --planar: the time history and "
-                        "a strip of frames of the landing)")
+                        "a strip of frames of the landing); any format matplotlib writes (.png, "
+                        ".pdf, .svg, ...), checked before the simulation")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -176,7 +199,29 @@ def _summary(m, params: LanderParams, args) -> str:
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
-def _plot(result, path: str) -> None:
+def _plot_format(path: str) -> str:
+    """The file format of ``--plot`` from its suffix; _OptionError if matplotlib cannot write
+    it or the file cannot be written (both checked before the simulation)."""
+    try:
+        import matplotlib  # noqa: PLC0415 (optional dependency)
+
+        matplotlib.use("Agg")
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
+    except ImportError:
+        raise _OptionError("--plot needs matplotlib (pip install -e '.[plot]')") from None
+    formats = FigureCanvasAgg.get_supported_filetypes()
+    fmt = Path(path).suffix.lstrip(".").lower()
+    if fmt not in formats:
+        raise _OptionError(f"--plot: {path!r} has no image suffix matplotlib writes; valid: "
+                           f"{', '.join('.' + f for f in sorted(formats))}")
+    try:
+        check_writable_file(path, "--plot")
+    except ValueError as exc:
+        raise _OptionError(str(exc)) from None
+    return fmt
+
+
+def _plot(result, path: str, fmt: str) -> None:
     import matplotlib  # noqa: PLC0415 (optional dependency)
 
     matplotlib.use("Agg")
@@ -200,7 +245,8 @@ def _plot(result, path: str) -> None:
     fig.suptitle(f"{p.spring_model} ({'damped' if p.damped else 'undamped'}), H = "
                  f"{p.effective_drop_height_m:.3f} m, g = {p.gravity_m_s2:g} m/s$^2$")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic_path(path) as tmp:  # a half-written figure never appears under its name
+        fig.savefig(tmp, dpi=120, format=fmt)
     plt.close(fig)
 
 
@@ -224,7 +270,7 @@ def _run_errors(exc: ValueError) -> _OptionError:
     if msg.startswith("sim_dt"):
         msg = "--sim-dt: " + msg
     elif msg.startswith("duration_s"):
-        msg = "--duration: " + msg
+        msg = "--duration (at --sim-dt): " + msg
     return _OptionError(_option_message(msg))
 
 
@@ -265,6 +311,8 @@ def _planar_summary(m, params: PlanarLanderParams) -> str:
 
 def _simulate_planar(args: argparse.Namespace) -> int:
     params = _planar_params_from_args(args)
+    if args.plot:
+        _plot_format(args.plot)  # the file checked before the simulation
     try:
         result = simulate_planar_landing(
             params,
@@ -301,19 +349,27 @@ def _simulate(args: argparse.Namespace) -> int:
         raise _OptionError(f"{', '.join(used)} {'needs' if len(used) == 1 else 'need'} --planar "
                            "(the one-third model lands vertically on flat ground)")
     params = _params_from_args(args)
+    fmt = _plot_format(args.plot) if args.plot else ""
+    sim_dt = DEFAULT_SIM_DT if args.sim_dt is None else args.sim_dt
     try:
-        result = simulate_drop(
-            params,
-            sim_dt=DEFAULT_SIM_DT if args.sim_dt is None else args.sim_dt,
-            duration_s=args.duration,
-            ratchet=args.ratchet,
-            record_every=1 if args.plot else None,
-        )
+        with warnings.catch_warnings():
+            # (a landing beyond the energy tolerance is refused below, in one line)
+            warnings.simplefilter("ignore", EnergyBalanceWarning)
+            result = simulate_drop(
+                params,
+                sim_dt=sim_dt,
+                duration_s=args.duration,
+                ratchet=args.ratchet,
+                record_every=1 if args.plot else None,
+            )
     except ValueError as exc:
         raise _run_errors(exc) from None
     m = result.metrics
+    energy = energy_balance_message(m, sim_dt)
+    if energy is not None:  # the numbers are not the model's: refused (ENERGY_TOLERANCE)
+        raise _OptionError(f"--sim-dt: {energy}")
     if args.plot:
-        _plot(result, args.plot)
+        _plot(result, args.plot, fmt)
     if args.json:
         out = m.to_dict()
         out["params"] = params.to_dict()
@@ -359,12 +415,37 @@ def _oracle(args: argparse.Namespace) -> int:
         raise _OptionError(str(exc)) from None
 
 
+def _add_sweep(sub) -> None:
+    # only listed here: its options are agents.sweep's, which parses them (see _sweep)
+    sub.add_parser("sweep", add_help=False,
+                   help="a sweep of training runs on Ray Tune (vrd-gym sweep CONFIG.yml "
+                        "[--address ADDR] [--resume]; needs the repository's agents package)")
+
+
+def _sweep(argv: Sequence[str]) -> int:
+    """``vrd-gym sweep ...``: ``agents.sweep.main`` (training is above the library: it is
+    imported here, when the repository's ``agents`` package is on the path)."""
+    try:
+        sweep = importlib.import_module("agents.sweep")
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("agents", "agents.sweep"):
+            raise
+        print("vrd-gym sweep: error: needs the repository's agents package (run it from the "
+              "root of a vrd-gym checkout, or put the checkout on PYTHONPATH)", file=sys.stderr)
+        return 2
+    return int(sweep.main(list(argv), prog="vrd-gym sweep"))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["sweep"]:
+        return _sweep(argv[1:])
     parser = _Parser(prog="vrd-gym", description="Soft landing with Variable Radius Drum legs.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_simulate(sub)
     _add_evaluate(sub)
     _add_oracle(sub)
+    _add_sweep(sub)
     args = parser.parse_args(argv)
     commands = {"simulate": _simulate, "evaluate": _evaluate, "oracle": _oracle}
     try:

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from .atomic import atomic_path
 from .physics import planar_kernel as PK
 from .simulation_planar import PlanarLandingResult
 
@@ -111,5 +112,6 @@ def plot_landing(result: PlanarLandingResult, path: str, frames: int = 8) -> Non
                  f"deg, rate {p.touchdown_pitch_rate_deg_s:g} deg/s, mu "
                  f"{p.leg.ground_friction:g}, {p.soil_model} soil: {flags}")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:  # (the suffix kept: the format follows it)
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)

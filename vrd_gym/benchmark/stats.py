@@ -14,6 +14,11 @@ passive design of the policy's own leg and 1 for the oracle of that leg, on the 
     score = (mean R_policy - mean R_passive) / (mean R_oracle - mean R_passive)
 
 over the episodes all three ran (the oracle's: the first ones of a randomised case).
+
+The interquartile mean (:func:`iqm`, :func:`iqm_interval`) summarises independent runs (the
+seeds of a training sweep): the mean of the middle half of the values (``scipy.stats.
+trim_mean`` cutting a quarter at each end), robust to one lucky or failed seed, with a
+bootstrap interval over the runs.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ __all__ = [
     "METRICS",
     "N_RESAMPLES",
     "episode_records",
+    "iqm",
+    "iqm_interval",
     "normalised_score",
     "paired_difference",
     "return_gap",
@@ -50,7 +57,7 @@ BOOTSTRAP_SEED = 0
 #: The per-episode quantities of the records (float arrays; flags as 0/1).
 EPISODE_FIELDS: tuple[str, ...] = (
     "return", "peak_over_best", "peak_deceleration", "eta_E_eff", "rebound_height",
-    "bottomed_out", "crashed", "settled", "settle_time",
+    "bottomed_out", "crashed", "settled", "settle_time", "friction_locked",
 )
 
 #: The metrics of a result (keys of ``Result.metrics``), with a label and a unit for reports.
@@ -70,6 +77,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "settled_rate": ("settled rate", ""),
     "settle_time_mean": ("settling time", "s"),
     "settle_time_std": ("settling time, std", "s"),
+    # landings whose foot friction held the leg (the env's info friction_locked): the model's,
+    # the same for every policy, reported apart so that they are not read as its failures
+    "friction_locked_rate": ("friction-locked rate", ""),
 }
 
 
@@ -80,7 +90,9 @@ def episode_records(infos: Sequence[Mapping[str, Any]],
     ``settle_time`` [s since touchdown]: a settled episode ends ``config.settle_time`` after
     its settling instant; one that never settles counts as the time limit
     (``config.time_limit_s``), so a mean over it is a lower bound where the settled rate is
-    below 1.
+    below 1. ``friction_locked`` (0/1): the foot stuck by friction and the leg could not
+    compress (the environment's info of that name): such a landing bounces on the ground spring
+    whatever the policy does (docs/model.md §10); the reports count these apart.
     """
     def arr(key: str) -> np.ndarray:
         return np.array([float(i[key]) for i in infos], dtype=np.float64)
@@ -97,6 +109,7 @@ def episode_records(infos: Sequence[Mapping[str, Any]],
         "settled": settled,
         "settle_time": np.where(settled > 0, arr("duration") - config.settle_time,
                                 config.time_limit_s),
+        "friction_locked": arr("friction_locked"),
     }
 
 
@@ -122,6 +135,7 @@ def summarise(records: Mapping[str, np.ndarray]) -> dict[str, float]:
     out["bottom_out_rate"] = float(records["bottomed_out"].mean())
     out["crash_rate"] = float(records["crashed"].mean())
     out["settled_rate"] = float(records["settled"].mean())
+    out["friction_locked_rate"] = float(records["friction_locked"].mean())
     out["return_gap_to_oracle"] = math.nan
     return {k: out[k] for k in METRICS}
 
@@ -186,6 +200,27 @@ def normalised_score(returns: Sequence[float] | np.ndarray,
 
     value = float(score(r, p, o))
     lo, hi = _interval((r, p, o), score, value, seed)
+    return value, lo, hi
+
+
+def iqm(values: Sequence[float] | np.ndarray) -> float:
+    """The interquartile mean: the mean of the values left when a quarter is cut from each end
+    (``scipy.stats.trim_mean(values, 0.25)``; fewer than four values keep them all); NaN for
+    none."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"iqm needs a vector of values; got shape {x.shape}")
+    return float(sps.trim_mean(x, 0.25)) if x.size else math.nan
+
+
+def iqm_interval(values: Sequence[float] | np.ndarray,
+                 seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
+    """:func:`iqm` of independent runs and its bootstrap 95 % interval over the runs
+    (resampling the runs, BCa, seeded): ``(iqm, ci_low, ci_high)``; the interval is NaN for
+    fewer than two runs (and a point where the runs agree)."""
+    x = np.asarray(values, dtype=np.float64)
+    value = iqm(x)
+    lo, hi = _interval((x,), lambda s, axis: sps.trim_mean(s, 0.25, axis=axis), value, seed)
     return value, lo, hi
 
 

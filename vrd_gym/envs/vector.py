@@ -28,6 +28,7 @@ from ._config import (
     DEFAULT_SETTLE_TIME,
     DEFAULT_WEIGHTS,
     EnvConfig,
+    reset_options,
 )
 from .domain import DomainSpec
 from .observation import ObservationLayout
@@ -144,6 +145,8 @@ class VRDLanderVectorEnv(VectorEnv):
         settle_time: float = DEFAULT_SETTLE_TIME,
         settle_energy_fraction: float = DEFAULT_SETTLE_ENERGY_FRACTION,
         settle_clearance: float = DEFAULT_SETTLE_CLEARANCE,
+        damper_time_constant: float = 0.0,
+        ratchet_delay: float = 0.0,
     ):
         if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, (int, np.integer)) \
                 or num_envs < 1:
@@ -165,7 +168,8 @@ class VRDLanderVectorEnv(VectorEnv):
             w_rebound=w_rebound, w_bottom=w_bottom, w_crash=w_crash,
             observe_params=observe_params, sensor_noise=sensor_noise, settle_time=settle_time,
             settle_energy_fraction=settle_energy_fraction, settle_clearance=settle_clearance,
-            max_episode_steps=max_episode_steps,
+            max_episode_steps=max_episode_steps, damper_time_constant=damper_time_constant,
+            ratchet_delay=ratchet_delay,
         )
         cfg = self.config
         n = int(num_envs)
@@ -233,7 +237,7 @@ class VRDLanderVectorEnv(VectorEnv):
                     f"seed must be an int, None or {n} seeds (one per sub-environment); "
                     f"got {len(seeds)}"
                 )
-        options = dict(options) if options else {}
+        options = reset_options(options)
         per_env = self._per_env_params(options)
         mask = options.pop("reset_mask", None)
         if mask is None:

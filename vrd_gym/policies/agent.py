@@ -10,6 +10,7 @@ rest of the package runs without them.
 
 from __future__ import annotations
 
+import io
 import json
 import pickle
 import zipfile
@@ -96,6 +97,34 @@ class AgentPolicy(Policy):
         self._step += 1
         return held.copy()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The policy as data another process can load (a Ray task's worker): the model as
+        stable-baselines3 saves it, the normaliser as its pickle (bit for bit the same
+        actions)."""
+        state = dict(self.__dict__)
+        buf = io.BytesIO()
+        self.model.save(buf)
+        state["model"] = (type(self.model), buf.getvalue())
+        if self.normalizer is not None:
+            # a VecNormalize that was loaded from its file lacks what its own pickling
+            # removes: pickle a copy that has them
+            norm = object.__new__(type(self.normalizer))
+            norm.__dict__.update({"venv": None, "class_attributes": {}, "returns": None,
+                                  **self.normalizer.__dict__})
+            state["normalizer"] = pickle.dumps(norm)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # torch and stable-baselines3 (the train extra) are needed to load an agent
+        import torch  # noqa: PLC0415
+
+        torch.set_num_threads(1)  # inference on small batches: threads only add overhead
+        cls, blob = state["model"]
+        state = {**state, "model": cls.load(io.BytesIO(blob), device="cpu")}
+        if state.get("normalizer") is not None:
+            state["normalizer"] = pickle.loads(state["normalizer"])  # noqa: S301 - our own
+        self.__dict__.update(state)
+
     def _stacked(self, o: np.ndarray) -> np.ndarray:
         d = o.shape[-1]
         stack = self._stack
@@ -108,21 +137,58 @@ class AgentPolicy(Policy):
         return stack
 
 
-def _algo_of(model_path: Path) -> str:
-    """``ppo`` or ``sac``, from ``run.json`` beside the model or the model file's metadata."""
+def _run_info(model_path: Path) -> dict[str, Any]:
+    """``run.json`` beside the model as a dict ({} without one); ValueError naming the file if
+    it is not a JSON object."""
     run = model_path.parent / "run.json"
-    if run.is_file():
-        algo = json.loads(run.read_text()).get("algo")
-        if algo:
-            return str(algo).lower()
-    with zipfile.ZipFile(model_path) as zf:
-        data = json.loads(zf.read("data"))
-    module = str(data.get("policy_class", {}).get("__module__", ""))
-    for algo in ("ppo", "sac", "td3", "a2c", "ddpg"):
-        if f".{algo}." in module:
+    if not run.is_file():
+        return {}
+    try:
+        info = json.loads(run.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{run}: not a readable run.json ({exc})") from None
+    if not isinstance(info, dict):
+        raise ValueError(f"{run}: not a run.json (a JSON object); got {type(info).__name__}")
+    return info
+
+
+def _model_data(model_path: Path) -> dict[str, Any]:
+    """The ``data`` entry of a stable-baselines3 model file; ValueError naming the file if it
+    is not one (empty, truncated, not a zip, no data)."""
+    try:
+        with zipfile.ZipFile(model_path) as zf:
+            data = json.loads(zf.read("data"))
+    except (OSError, zipfile.BadZipFile, KeyError, ValueError, EOFError) as exc:
+        raise ValueError(f"{model_path}: not a readable stable-baselines3 model file "
+                         f"({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{model_path}: not a stable-baselines3 model file (its data is not "
+                         "a JSON object)")
+    return data
+
+
+def _algo_of(model_path: Path, run: Mapping[str, Any]) -> str:
+    """The algorithm's name in lower case (``ppo``, ``recurrentppo``, ``tqc``), from ``run.json``
+    beside the model or the model file's metadata."""
+    algo = run.get("algo")
+    if algo:
+        return str(algo).lower()
+    data = _model_data(model_path)
+    policy_class = data.get("policy_class")
+    module = str(policy_class.get("__module__", "")) if isinstance(policy_class, dict) else ""
+    for folder, algo in (("ppo_recurrent", "recurrentppo"), ("ppo", "ppo"), ("sac", "sac"),
+                         ("td3", "td3"), ("a2c", "a2c"), ("ddpg", "ddpg"), ("tqc", "tqc"),
+                         ("trpo", "trpo"), ("ars", "ars"), ("crossq", "crossq")):
+        if f".{folder}." in module:
             return algo
     raise ValueError(f"{model_path}: cannot tell the algorithm; put a run.json with 'algo' "
                      "beside it")
+
+
+def _algorithm(module: Any, algo: str) -> type | None:
+    """The class of ``module`` whose name is ``algo`` in any case (``crossq``: ``CrossQ``)."""
+    names = {n.lower(): n for n in dir(module) if isinstance(getattr(module, n), type)}
+    return getattr(module, names[algo.lower()]) if algo.lower() in names else None
 
 
 def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
@@ -136,6 +202,11 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     model_path = p / "model.zip" if p.is_dir() else p
     if not model_path.is_file():
         raise ValueError(f"no model file at {model_path}")
+    # a file that is not a model (empty, truncated, another zip): one clear line, before
+    # anything is imported or loaded
+    info = _run_info(model_path)
+    _model_data(model_path)
+    algo = _algo_of(model_path, info)
     # torch and stable-baselines3 are optional dependencies (the train extra): imported here,
     # when an agent is loaded, so that the package imports without them
     import torch  # noqa: PLC0415
@@ -143,27 +214,48 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
     torch.set_num_threads(1)  # inference on small batches: threads only add overhead
     import stable_baselines3 as sb3  # noqa: PLC0415
 
-    algo = _algo_of(model_path)
-    cls = getattr(sb3, algo.upper(), None)
+    cls = _algorithm(sb3, algo)
     if cls is None:
-        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3")
-    model = cls.load(str(model_path), device="cpu")
+        try:  # sb3-contrib's algorithms (TQC, TRPO, ARS, CrossQ), an optional dependency
+            import sb3_contrib  # noqa: PLC0415
+        except ImportError:
+            sb3_contrib = None
+        cls = _algorithm(sb3_contrib, algo) if sb3_contrib is not None else None
+    if cls is None:
+        raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3 nor "
+                         "sb3-contrib")
+    try:
+        model = cls.load(str(model_path), device="cpu")
+    except Exception as exc:  # noqa: BLE001 - whatever a damaged file makes the loader raise
+        raise ValueError(f"{model_path}: not a readable {algo.upper()} model "
+                         f"({type(exc).__name__}: {exc})") from None
     norm = None
     norm_path = model_path.parent / "vecnormalize.pkl"
     if norm_path.is_file():
-        with open(norm_path, "rb") as fh:
-            norm = pickle.load(fh)  # noqa: S301 - a file of the user's own training run
+        try:
+            with open(norm_path, "rb") as fh:
+                norm = pickle.load(fh)  # noqa: S301 - a file of the user's own training run
+        except Exception as exc:  # noqa: BLE001 - a damaged pickle raises anything
+            raise ValueError(f"{norm_path}: not a readable VecNormalize file "
+                             f"({type(exc).__name__}: {exc})") from None
+        if not callable(getattr(norm, "normalize_obs", None)):
+            raise ValueError(f"{norm_path}: not a VecNormalize (the observation statistics); "
+                             f"got {type(norm).__name__}")
         norm.training = False
     env_overrides: dict[str, Any] = {}
     repeat = stack = 1
     description = f"{algo.upper()} ({model_path})"
-    run = model_path.parent / "run.json"
-    if run.is_file():
-        info = json.loads(run.read_text())
-        env_overrides = {k: v for k, v in (info.get("env_kwargs") or {}).items()
-                         if k in AGENT_ENV_KEYS}
-        repeat = int(info.get("action_repeat", 1))
-        stack = int(info.get("frame_stack") or 1)
+    if info:
+        kwargs = info.get("env_kwargs") or {}
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"{model_path.parent / 'run.json'}: env_kwargs must be an object")
+        env_overrides = {k: v for k, v in kwargs.items() if k in AGENT_ENV_KEYS}
+        try:
+            repeat = int(info.get("action_repeat", 1))
+            stack = int(info.get("frame_stack") or 1)
+        except (TypeError, ValueError):
+            raise ValueError(f"{model_path.parent / 'run.json'}: action_repeat and frame_stack "
+                             "must be integers") from None
         steps = info.get("env_steps") or info.get("timesteps")
         if steps:
             given = env_overrides.get("spring", "vrd")
