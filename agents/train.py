@@ -31,6 +31,7 @@ import ast
 import csv
 import json
 import platform
+import resource
 import shlex
 import sys
 import time
@@ -45,7 +46,17 @@ import vrd_gym
 from vrd_gym import ENV_ID
 from vrd_gym.benchmark import episode_records, summarise
 from vrd_gym.envs import EnvConfig
-from vrd_gym.policies import AgentPolicy, rollout
+from vrd_gym.policies import (
+    REGISTRY,
+    AgentPolicy,
+    ConstantPolicy,
+    Policy,
+    ResidualPolicy,
+    make_policy,
+    rollout,
+)
+from vrd_gym.policies import policy_names as registered_policies
+from vrd_gym.policies.residual import DEFAULT_BASE, make_base, residual_scale, residual_vec_env
 from vrd_gym.sb3 import make_vec_env
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
@@ -94,8 +105,10 @@ def prepare(hyperparams: dict[str, Any]) -> dict[str, Any]:
     """Split an rl-zoo3 entry into its parts.
 
     Returns a dict with ``n_envs``, ``n_timesteps``, ``normalize`` (keyword arguments of
-    ``VecNormalize`` or None), ``env_kwargs``, ``policy`` and ``algo_kwargs`` (the rest, ready
-    for the algorithm's constructor).
+    ``VecNormalize`` or None), ``env_kwargs``, ``policy``, ``action_repeat`` (a ``FrameSkip``'s
+    skip), ``frame_stack``, ``residual`` (the arguments of a ``ResidualWrapper`` entry of
+    ``env_wrapper``, or None) and ``algo_kwargs`` (the rest, ready for the algorithm's
+    constructor).
     """
     hp = dict(hyperparams)
     out: dict[str, Any] = {
@@ -113,7 +126,7 @@ def prepare(hyperparams: dict[str, Any]) -> dict[str, Any]:
     if isinstance(norm, dict) and "gamma" in hp:
         norm = {**norm, "gamma": hp["gamma"]}
     out["normalize"] = norm if isinstance(norm, dict) else None
-    out["action_repeat"] = _frame_skip(hp.pop("env_wrapper", None))
+    out["action_repeat"], out["residual"] = _wrappers(hp.pop("env_wrapper", None))
     out["frame_stack"] = int(hp.pop("frame_stack", None) or 1)
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = _eval_kwargs(hp["policy_kwargs"])
@@ -126,20 +139,68 @@ def prepare(hyperparams: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _frame_skip(wrappers: Any) -> int:
-    """The ``skip`` of an ``rl_zoo3.wrappers.FrameSkip`` entry of ``env_wrapper`` (1 if none)."""
+def _wrappers(wrappers: Any) -> tuple[int, dict[str, Any] | None]:
+    """The ``skip`` of an ``rl_zoo3.wrappers.FrameSkip`` entry of ``env_wrapper`` (1 if none)
+    and the arguments of a ``vrd_gym.policies.residual.ResidualWrapper`` entry (None if none),
+    which must come first (the law acts at every control step, inside the frame skip)."""
     if wrappers is None:
-        return 1
+        return 1, None
     skip = 1
-    for entry in wrappers if isinstance(wrappers, list) else [wrappers]:
+    residual: dict[str, Any] | None = None
+    entries = wrappers if isinstance(wrappers, list) else [wrappers]
+    for k, entry in enumerate(entries):
         name, kwargs = (next(iter(entry.items())) if isinstance(entry, dict) else (entry, {}))
-        if name.split(".")[-1] != "FrameSkip":
+        kind = name.split(".")[-1]
+        if kind == "ResidualWrapper":
+            if k != 0:
+                raise ValueError("env_wrapper: the ResidualWrapper must be the first entry "
+                                 "(inside the FrameSkip: the law acts at every control step)")
+            residual = dict(kwargs or {})
+            continue
+        if kind != "FrameSkip":
             raise ValueError(f"env_wrapper {name!r} is not supported by agents.train (only "
-                             "rl_zoo3.wrappers.FrameSkip); use python -m rl_zoo3.train for it")
+                             "rl_zoo3.wrappers.FrameSkip and vrd_gym.policies.residual."
+                             "ResidualWrapper); use python -m rl_zoo3.train for it")
         skip = int((kwargs or {}).get("skip", 4))
         if skip < 1:
             raise ValueError(f"FrameSkip skip = {skip!r} must be at least 1")
-    return skip
+    return skip, residual
+
+
+def residual_spec(base: str = DEFAULT_BASE, scale: Any = 1.0, observe_base: bool = False,
+                  base_kwargs: dict[str, Any] | None = None,
+                  mode: str = "action") -> dict[str, Any]:
+    """A residual's description as ``run.json`` keeps it: the law (a registered name such as
+    ``constant-force``, or an entry point ``module:attr`` with ``base_kwargs``) as its entry
+    point and arguments, the bound of the correction per component, ``observe_base`` and
+    ``mode`` (``action`` or ``parameter``: see :mod:`vrd_gym.policies.residual`). ValueError
+    for an unknown name, mode or a bad bound."""
+    if ":" in base:
+        name, entry, kwargs = base, base, dict(base_kwargs or {})
+        for registered, spec in REGISTRY.items():
+            if spec.entry_point == base and dict(spec.kwargs) == kwargs:
+                name = registered
+                break
+    elif base in REGISTRY:
+        spec = REGISTRY[base]
+        name, entry, kwargs = base, spec.entry_point, {**spec.kwargs, **(base_kwargs or {})}
+    else:
+        raise ValueError(f"--residual: unknown policy {base!r}; valid: "
+                         f"{', '.join(registered_policies('heuristics'))} or module:attr")
+    scale_list = [float(x) for x in np.atleast_1d(np.asarray(scale, dtype=np.float64))]
+    residual_scale(scale_list, 2 if len(scale_list) == 1 else len(scale_list))  # validates
+    ResidualPolicy(make_base(entry, kwargs), ConstantPolicy([0.0]), scale_list,
+                   observe_base=observe_base, mode=mode)  # validates the combination
+    return {"base": name, "entry_point": entry, "kwargs": kwargs, "scale": scale_list,
+            "observe_base": bool(observe_base), "mode": mode}
+
+
+def _with_residual(agent: Policy, residual: dict[str, Any] | None) -> Policy:
+    if not residual:
+        return agent
+    base = make_base(residual["entry_point"], residual["kwargs"])
+    return ResidualPolicy(base, agent, residual["scale"], observe_base=residual["observe_base"],
+                          mode=residual.get("mode", "action"), name=agent.name)
 
 
 def parse_env_kwargs(items: Sequence[str]) -> dict[str, Any]:
@@ -203,9 +264,34 @@ def action_repeat_wrapper(venv: Any, repeat: int) -> Any:
     return ActionRepeat(venv, repeat)
 
 
+def _cpu_time_s() -> float:
+    """CPU time of this process and its finished children so far [s] (user + system)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def reference_scores(eval_kwargs: dict[str, Any], n_episodes: int,
+                     names: Sequence[str] | None = None) -> dict[str, float]:
+    """The mean return of the heuristics of the training leg (or of ``names``) on the
+    periodic evaluation's landings (seeds from :data:`EVAL_SEED`): the bar of the learning
+    curve."""
+    config = EnvConfig(**eval_kwargs)
+    spring = config.kwargs.get("spring", "vrd")
+    if names is None:
+        names = [n for n in registered_policies("heuristics")
+                 if make_policy(n).env_overrides.get("spring", "vrd") == spring]
+    out = {}
+    for name in names:
+        policy = make_policy(name)
+        run = rollout(policy, config, n_episodes=n_episodes, seed=EVAL_SEED)
+        out[name] = float(np.mean(run.returns))
+    return out
+
+
 def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: int,
                       log_path: Path, verbose: int, action_repeat: int,
-                      frame_stack: int) -> Any:
+                      frame_stack: int, residual: dict[str, Any] | None = None) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415
 
     eval_config = EnvConfig(**eval_kwargs)
@@ -233,14 +319,16 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
 
         def _evaluate(self) -> None:
             self._last = self.num_timesteps
-            policy = AgentPolicy(self.model, self.model.get_vec_normalize_env(),
-                                 action_repeat=action_repeat, frame_stack=frame_stack)
+            agent = AgentPolicy(self.model, self.model.get_vec_normalize_env(),
+                                action_repeat=action_repeat, frame_stack=frame_stack)
+            policy = _with_residual(agent, residual)
             run = rollout(policy, eval_config, n_episodes=n_episodes, seed=EVAL_SEED)
             m = summarise(episode_records(run.infos, policy.env_config(eval_config)))
             buf = self.model.ep_info_buffer
             train_return = (sum(e["r"] for e in buf) / len(buf)) if buf else float("nan")
             row = {"timesteps": self.num_timesteps, "time_s": time.perf_counter() - T0,
-                   "train_return_mean": train_return, **m}
+                   "cpu_time_s": _cpu_time_s() - CPU0, "train_return_mean": train_return,
+                   **m}
             self.rows.append(row)
             for key, value in m.items():
                 self.logger.record(f"eval/{key}", value)
@@ -257,6 +345,7 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
 
 
 T0 = time.perf_counter()
+CPU0 = _cpu_time_s()
 
 
 def train(
@@ -276,12 +365,15 @@ def train(
     tensorboard: bool = True,
     verbose: int = 0,
     command: str | None = None,
+    residual: dict[str, Any] | None = None,
 ) -> Path:
     """Train ``algo`` (``ppo`` or ``sac``) and save it; returns the output folder.
 
     Arguments mirror the command line: ``timesteps`` overrides the YAML's ``n_timesteps``,
     ``env_kwargs`` update its ``env_kwargs``; ``eval_freq`` and ``checkpoint_freq`` count
-    environment steps (defaults: 20 and 4 evaluations / checkpoints per run).
+    environment steps (defaults: 20 and 4 evaluations / checkpoints per run). ``residual``
+    (:func:`residual_spec`; default: the YAML's ``ResidualWrapper`` entry, if any) trains a
+    bounded correction on top of a law instead of a policy of its own.
     """
     import torch  # noqa: PLC0415
 
@@ -290,8 +382,9 @@ def train(
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback  # noqa: PLC0415
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize  # noqa: PLC0415
 
-    global T0
+    global T0, CPU0
     T0 = time.perf_counter()
+    CPU0 = _cpu_time_s()
     if algo not in ALGOS:
         raise ValueError(f"algo = {algo!r} is not one of {', '.join(ALGOS)}")
     config = Path(config) if config is not None else HYPERPARAMS_DIR / f"{algo}.yml"
@@ -302,6 +395,13 @@ def train(
     if n_envs is not None:
         hp["n_envs"] = int(n_envs)
     kwargs = {**hp["env_kwargs"], **(env_kwargs or {})}
+    if residual is None and hp["residual"] is not None:
+        given = dict(hp["residual"])
+        residual = residual_spec(given.pop("base", DEFAULT_BASE), given.pop("scale", 1.0),
+                                 bool(given.pop("observe_base", False)),
+                                 given.pop("base_kwargs", None), given.pop("mode", "action"))
+        if given:
+            raise ValueError(f"{config.name}: unknown ResidualWrapper arguments {sorted(given)}")
     total = hp["n_timesteps"]
     run_name = f"{algo}_seed{seed}"
     log_dir = Path(log_dir)
@@ -311,6 +411,10 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
 
     venv = make_vec_env(hp["n_envs"], seed=seed, **kwargs)
+    if residual:  # the law at every control step: inside the frame skip
+        venv = residual_vec_env(venv, residual["entry_point"], base_kwargs=residual["kwargs"],
+                                scale=residual["scale"], observe_base=residual["observe_base"],
+                                mode=residual["mode"])
     if hp["action_repeat"] > 1:
         venv = action_repeat_wrapper(venv, hp["action_repeat"])
     if hp["normalize"] is not None:
@@ -326,7 +430,7 @@ def train(
     ckpt_every = checkpoint_freq or max(total // 4, 1)
     callbacks = [
         _metrics_callback(kwargs, eval_episodes, eval_every, run_dir / "evaluations.csv",
-                          verbose, hp["action_repeat"], hp["frame_stack"]),
+                          verbose, hp["action_repeat"], hp["frame_stack"], residual),
         # CheckpointCallback counts calls (one per step of all n_envs landers).
         CheckpointCallback(max(ckpt_every // hp["n_envs"], 1), str(run_dir / "checkpoints"),
                            name_prefix=algo, save_vecnormalize=True),
@@ -334,6 +438,9 @@ def train(
     model.learn(total, callback=CallbackList(callbacks), progress_bar=progress_bar,
                 tb_log_name=run_name)
     wall = time.perf_counter() - T0
+    cpu = _cpu_time_s() - CPU0
+    # the bar, on the same landings (after the clock: not part of the training's cost)
+    references = reference_scores(kwargs, eval_episodes)
 
     model.save(out / "model.zip")
     norm = model.get_vec_normalize_env()
@@ -349,6 +456,7 @@ def train(
         "timesteps": int(model.num_timesteps),
         "requested_timesteps": total,
         "wall_time_s": round(wall, 1),
+        "cpu_time_s": round(cpu, 1),
         "n_envs": hp["n_envs"],
         "action_repeat": hp["action_repeat"],
         "frame_stack": hp["frame_stack"],
@@ -356,13 +464,17 @@ def train(
         "config": config.name,
         "hyperparams": raw,
         "env_kwargs": kwargs,
+        "residual": residual,
         "final_eval": rows[-1] if rows else None,
-        "eval": {"episodes": eval_episodes, "seed": EVAL_SEED, "every": eval_every},
+        "best_eval": max(rows, key=lambda r: r["return_mean"]) if rows else None,
+        "eval": {"episodes": eval_episodes, "seed": EVAL_SEED, "every": eval_every,
+                 "heuristics": references},
         "versions": _versions(),
     }
     (out / "run.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
-    plot_learning_curve(rows, out / "learning_curve.png", _curve_title(algo, seed, kwargs),
-                        hp["action_repeat"])
+    plot_learning_curve(rows, out / "learning_curve.png",
+                        _curve_title(algo, seed, kwargs, residual), hp["action_repeat"],
+                        references)
     venv.close()
     return out
 
@@ -378,9 +490,11 @@ def _versions() -> dict[str, str]:
 
 
 def plot_learning_curve(rows: Sequence[dict[str, float]], path: Path, title: str = "",
-                        action_repeat: int = 1) -> None:
+                        action_repeat: int = 1,
+                        references: dict[str, float] | None = None) -> None:
     """Return, peak over best, rebound and bottom-out rate of the periodic evaluations,
-    against the control steps of training (``action_repeat`` per decision of the agent)."""
+    against the control steps of training (``action_repeat`` per decision of the agent), with
+    the best of ``references`` (heuristics' mean returns on the same landings) as a line."""
     if not rows:
         return
     import matplotlib  # noqa: PLC0415
@@ -402,6 +516,10 @@ def plot_learning_curve(rows: Sequence[dict[str, float]], path: Path, title: str
         if extra:
             ax.plot(x, [float(r[extra]) for r in rows], alpha=0.6,
                     label="training episodes (last 100)")
+            if references:
+                name = max(references, key=references.__getitem__)
+                ax.axhline(references[name], color="k", ls="--", lw=1,
+                           label=f"{name} (same landings)")
             ax.legend(fontsize=7)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -421,14 +539,18 @@ def replot(run_folder: str | Path) -> Path:
     with open(folder / "evaluations.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     path = folder / "learning_curve.png"
-    plot_learning_curve(rows, path, _curve_title(info["algo"], info["seed"], info["env_kwargs"]),
-                        int(info.get("action_repeat", 1)))
+    plot_learning_curve(rows, path, _curve_title(info["algo"], info["seed"], info["env_kwargs"],
+                                                 info.get("residual")),
+                        int(info.get("action_repeat", 1)), info.get("eval", {}).get("heuristics"))
     return path
 
 
-def _curve_title(algo: str, seed: int, env_kwargs: dict[str, Any]) -> str:
+def _curve_title(algo: str, seed: int, env_kwargs: dict[str, Any],
+                 residual: dict[str, Any] | None = None) -> str:
     spring = env_kwargs.get("spring", "vrd")
-    return f"{algo.upper()}, seed {seed}, {spring} spring, domain {env_kwargs.get('domain')}"
+    on = f", correction of {residual['base']}" if residual else ""
+    return (f"{algo.upper()}{on}, seed {seed}, {spring} spring, domain "
+            f"{env_kwargs.get('domain')}")
 
 
 # ------------------------------------------------------------------------ command line --
@@ -452,19 +574,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--checkpoint-freq", type=int, metavar="STEPS")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-tensorboard", action="store_true")
+    parser.add_argument("--residual", metavar="POLICY",
+                        help="train a bounded correction on top of this law (a registered "
+                             "heuristic, e.g. constant-force, or module:attr) instead of a "
+                             "policy of its own")
+    parser.add_argument("--residual-scale", type=float, nargs="+", metavar="S",
+                        help="the correction's bound: one number or one per action component "
+                             "(damping, ratchet; default 1.0 0.0 with --residual)")
+    parser.add_argument("--observe-base", action="store_true",
+                        help="with --residual: the agent also sees the law's action")
+    parser.add_argument("--residual-mode", choices=("action", "parameter"), default=None,
+                        help="with --residual: the correction is added to the law's action "
+                             "(default) or corrects the law's parameters (constant-force: the "
+                             "mass it assumes)")
     parser.add_argument("-v", "--verbose", type=int, default=1)
     args = parser.parse_args(argv)
     try:
         env_kwargs = parse_env_kwargs(args.env_kwargs)
     except ValueError as exc:
         parser.error(str(exc))
+    residual = None
+    if args.residual is not None:
+        try:
+            mode = args.residual_mode or "action"
+            default = [1.0, 0.0] if mode == "action" else [0.75]
+            residual = residual_spec(args.residual, args.residual_scale or default,
+                                     args.observe_base, mode=mode)
+        except ValueError as exc:
+            parser.error(str(exc))
+    elif args.residual_scale is not None or args.observe_base or args.residual_mode:
+        parser.error("--residual-scale, --residual-mode and --observe-base need --residual")
     shown = list(sys.argv[1:] if argv is None else argv)
     command = "python -m agents.train " + " ".join(shlex.quote(a) for a in shown)
-    out = train(args.algo, config=args.config, timesteps=args.timesteps, seed=args.seed,
-                env_kwargs=env_kwargs, n_envs=args.n_envs, out=args.out, log_dir=args.log_dir,
-                eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-                checkpoint_freq=args.checkpoint_freq, progress_bar=not args.no_progress,
-                tensorboard=not args.no_tensorboard, verbose=args.verbose, command=command)
+    try:
+        out = train(args.algo, config=args.config, timesteps=args.timesteps, seed=args.seed,
+                    env_kwargs=env_kwargs, n_envs=args.n_envs, out=args.out, log_dir=args.log_dir,
+                    eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+                    checkpoint_freq=args.checkpoint_freq, progress_bar=not args.no_progress,
+                    tensorboard=not args.no_tensorboard, verbose=args.verbose, command=command,
+                    residual=residual)
+    except ValueError as exc:
+        parser.error(str(exc))
     print(f"saved {out / 'model.zip'}")
     return 0
 

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from vrd_gym.benchmark.stats import normalised_score, paired_difference, verdict
+from vrd_gym.benchmark.stats import (
+    iqm,
+    iqm_of_runs,
+    normalised_score,
+    paired_difference,
+    verdict,
+)
 from vrd_gym.policies import (
     POLICY_GROUPS,
     REGISTRY,
@@ -72,6 +78,25 @@ def test_the_normalised_score_is_zero_for_the_passive_design_and_one_for_the_ora
     assert math.isnan(normalised_score(policy, passive, passive)[0])
     with pytest.raises(ValueError, match="paired"):
         normalised_score(policy, passive, oracle[:10])
+
+
+def test_the_interquartile_mean_and_its_interval_over_runs():
+    assert iqm([1.0, 2.0, 3.0, 100.0, -50.0, 4.0, 5.0, 6.0]) == pytest.approx(3.5)  # middle 4
+    assert iqm([1.0, 2.0, 9.0]) == pytest.approx(4.0)  # fewer than 4: nothing is cut
+    with pytest.raises(ValueError, match="at least one"):
+        iqm([])
+    rng = np.random.default_rng(2)
+    landing = rng.normal(-8.0, 5.0, 300)
+    # five runs: four near +0.2 over the reference, one broken run far below
+    runs = [landing + 0.2 + rng.normal(0.0, 0.1, 300) for _ in range(4)] + [landing - 3.0]
+    value, lo, hi = iqm_of_runs(runs, landing)
+    means = sorted(float(np.mean(r - landing)) for r in runs)
+    assert value == pytest.approx(np.mean(means[1:4]), rel=1e-12)  # the broken run is cut
+    assert lo < value < hi and lo > 0.1 and hi < 0.3  # paired: the landings' spread is gone
+    assert iqm_of_runs(runs, landing) == (value, lo, hi)  # seeded
+    assert iqm_of_runs([landing], landing)[0] == 0.0
+    with pytest.raises(ValueError, match="same landings"):
+        iqm_of_runs([landing[:10]], landing)
 
 
 def test_the_registry_names_groups_and_entry_points():

@@ -17,6 +17,26 @@ ROOT = Path(__file__).resolve().parent.parent
 HYPERPARAMS = ROOT / "agents" / "hyperparams"
 
 
+def test_the_residual_yaml_names_its_law_inside_the_frame_skip():
+    sys.path.insert(0, str(ROOT))
+    from agents.train import load_hyperparams, prepare, residual_spec
+
+    parts = prepare(load_hyperparams(HYPERPARAMS / "ppo-residual.yml"))
+    assert parts["action_repeat"] == 4 and parts["frame_stack"] == 4
+    assert parts["residual"]["base"] == "vrd_gym.policies.heuristics:ConstantForce"
+    spec = residual_spec(parts["residual"]["base"], parts["residual"]["scale"])
+    assert spec["base"] == "constant-force" and spec["kwargs"] == {}  # the registered name
+    assert residual_spec("constant-force", [2.0, 0.0])["entry_point"] == spec["entry_point"]
+    with pytest.raises(ValueError, match="unknown policy"):
+        residual_spec("no-such-law")
+    with pytest.raises(ValueError, match="scale"):
+        residual_spec("constant-force", [-1.0, 0.0])
+    with pytest.raises(ValueError, match="first entry"):
+        prepare({"n_timesteps": 1, "env_wrapper": [
+            {"rl_zoo3.wrappers.FrameSkip": {"skip": 4}},
+            {"vrd_gym.policies.residual.ResidualWrapper": {}}]})
+
+
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_the_yaml_files_are_in_rl_zoo3_format(algo):
     data = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
@@ -109,6 +129,59 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
     assert data["results"][0]["kind"] == "agent"
     assert data["results"][0]["metrics"]["return_mean"] == pytest.approx(
         ev.result(f"tiny-{algo}", "nominal").metrics["return_mean"])
+
+
+@pytest.mark.training
+@pytest.mark.optional
+def test_a_residual_agent_trains_and_the_benchmark_reproduces_its_evaluation(tmp_path):
+    """agents.train --residual: the saved folder loads as the law plus the correction, and a
+    rollout of it on the periodic evaluation's landings gives the last evaluation's return."""
+    sys.path.insert(0, str(ROOT))
+    from agents.train import EVAL_SEED, main
+
+    from vrd_gym.envs import EnvConfig
+    from vrd_gym.policies import ResidualPolicy, load_agent, rollout
+
+    out = tmp_path / "final"
+    assert main(["--algo", "ppo", "--config", str(_small_config(tmp_path, "ppo")),
+                 "--residual", "constant-force", "--residual-scale", "2.0", "0.0",
+                 "--timesteps", "1024", "--eval-freq", "1024", "--eval-episodes", "4",
+                 "--out", str(out), "--log-dir", str(tmp_path / "runs"), "--no-progress",
+                 "--no-tensorboard", "-v", "0"]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["residual"]["base"] == "constant-force" and run["residual"]["scale"] == [2.0, 0.0]
+    assert run["cpu_time_s"] > 0 and set(run["eval"]["heuristics"]) >= {"constant-force"}
+    agent = load_agent(out, name="tiny-residual")
+    assert isinstance(agent, ResidualPolicy) and agent.base.name == "constant-force"
+    again = rollout(agent, EnvConfig(**run["env_kwargs"]), n_episodes=4, seed=EVAL_SEED)
+    assert again.returns.mean() == pytest.approx(run["final_eval"]["return_mean"], abs=1e-12)
+
+
+@pytest.mark.training
+@pytest.mark.optional
+def test_dagger_distils_the_teacher_into_a_loadable_residual(tmp_path):
+    sys.path.insert(0, str(ROOT))
+    from agents.distil import KnownMassTeacher, distil
+
+    from vrd_gym.envs import EnvConfig
+    from vrd_gym.policies import ResidualPolicy, load_agent, make_policy, rollout
+
+    data = yaml.safe_load((HYPERPARAMS / "ppo-residual.yml").read_text())
+    data[ENV_ID]["n_envs"] = 4
+    config = tmp_path / "ppo-residual.yml"
+    config.write_text(yaml.safe_dump(data))
+    out = distil(config=config, iterations=2, decisions=32, epochs=2, eval_episodes=3,
+                 out=tmp_path / "dagger", verbose=0)
+    run = json.loads((out / "run.json").read_text())
+    assert run["method"] == "dagger" and run["dagger"]["labelled_decisions"] == 2 * 32 * 4
+    assert isinstance(load_agent(out), ResidualPolicy)
+    # the teacher is the law with each landing's own mass: the law itself at the design's mass
+    cfg = EnvConfig(domain="nominal")
+    assert rollout(KnownMassTeacher(), cfg).returns[0] == \
+        rollout(make_policy("constant-force"), cfg).returns[0]
+    heavy = EnvConfig(domain={"lander_mass_kg": 1.8})
+    assert rollout(KnownMassTeacher(), heavy).returns[0] > \
+        rollout(make_policy("constant-force"), heavy).returns[0]
 
 
 @pytest.mark.optional

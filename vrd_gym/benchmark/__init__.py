@@ -30,8 +30,10 @@ policy's leg, 1: the oracle of that leg, on the same landings).
 """
 
 from .report import (
+    against_best_heuristics,
     compare,
     headline_markdown,
+    heuristics_markdown,
     markdown_tables,
     print_tables,
     to_json,
@@ -39,7 +41,16 @@ from .report import (
     write_report,
 )
 from .runner import Case, Evaluation, Result, evaluate, oracle_suite
-from .stats import METRICS, episode_records, normalised_score, paired_difference, summarise, verdict
+from .stats import (
+    METRICS,
+    episode_records,
+    iqm,
+    iqm_of_runs,
+    normalised_score,
+    paired_difference,
+    summarise,
+    verdict,
+)
 from .suite import DEFAULT_EPISODES, SUITE, SUITES, Scenario, ScenarioGroup, Suite, resolve_suite
 
 __all__ = [
@@ -53,10 +64,14 @@ __all__ = [
     "Scenario",
     "ScenarioGroup",
     "Suite",
+    "against_best_heuristics",
     "compare",
     "episode_records",
     "evaluate",
     "headline_markdown",
+    "heuristics_markdown",
+    "iqm",
+    "iqm_of_runs",
     "markdown_tables",
     "normalised_score",
     "oracle_suite",

@@ -28,9 +28,11 @@ from .stats import CONFIDENCE, EPISODE_FIELDS, METRICS, paired_difference, verdi
 __all__ = [
     "COLUMNS",
     "COMPARED",
+    "against_best_heuristics",
     "compare",
     "comparison_statement",
     "headline_markdown",
+    "heuristics_markdown",
     "markdown_tables",
     "print_tables",
     "table_rows",
@@ -255,6 +257,73 @@ def _delta_cells(d: Mapping[str, float]) -> list[str]:
             f"{d['settle_time_mean'] * 1e3:+.0f}"]
 
 
+def _pair_verdict(n_pairs: int, diff: float, lo: float, hi: float) -> str:
+    """The verdict of a paired difference; over one landing (a deterministic case, no
+    sampling spread) the difference itself is exact, and its sign decides."""
+    if n_pairs == 1 and math.isfinite(diff):
+        return "beats" if diff > 0 else ("loses to" if diff < 0 else "level with")
+    return verdict(lo, hi)
+
+
+def against_best_heuristics(ev: Evaluation) -> list[dict[str, Any]]:
+    """Every agent on every group against the best heuristic of its own leg on that group
+    (the heuristic of the same leg with the highest mean return there), on the same landings.
+
+    One row per agent and group: ``{"scenario", "agent", "leg", "heuristic", "difference",
+    "ci_low", "ci_high", "n_pairs", "verdict", "score", "score_ci", "heuristic_score"}``: the
+    mean over the paired landings of the agent's return minus the heuristic's with its paired
+    bootstrap 95 % interval, the verdict (over a single landing, exact: the sign of the
+    difference), and both normalised scores (NaN without the leg's oracle). ``heuristic`` is
+    None where the group has no heuristic of the agent's leg.
+    """
+    rows: list[dict[str, Any]] = []
+    for group in ev.groups:
+        results = ev.group_results(group.name)
+        for agent in (r for r in results if r.kind == "agent"):
+            pool = [r for r in results if r.kind == "heuristic" and r.leg == agent.leg]
+            row: dict[str, Any] = {
+                "scenario": group.name, "agent": agent.policy, "leg": agent.leg,
+                "heuristic": None, "difference": math.nan, "ci_low": math.nan,
+                "ci_high": math.nan, "n_pairs": 0, "verdict": "", "score":
+                agent.normalised_score, "score_ci": tuple(agent.normalised_score_ci),
+                "heuristic_score": math.nan}
+            if pool:
+                best = max(pool, key=lambda r: r.metrics["return_mean"])
+                mine, theirs = _paired_returns(agent, best)
+                diff, lo, hi = paired_difference(mine, theirs)
+                row.update(heuristic=best.policy, difference=diff, ci_low=lo, ci_high=hi,
+                           n_pairs=int(mine.size),
+                           verdict=_pair_verdict(int(mine.size), diff, lo, hi),
+                           heuristic_score=best.normalised_score)
+            rows.append(row)
+    return rows
+
+
+def heuristics_markdown(ev: Evaluation) -> list[str]:
+    """:func:`against_best_heuristics` as a Markdown table (empty without agents)."""
+    rows = against_best_heuristics(ev)
+    if not rows:
+        return []
+    heads = ["group", "agent", "leg", "best heuristic of the leg", "Δ return [95 % CI]",
+             "verdict", "landings", "agent's score [95 % CI]", "heuristic's score"]
+    align = ["left", "left", "left", "left", "right", "left", "right", "right", "right"]
+    cells = []
+    for r in rows:
+        lo, hi = r["score_ci"]
+        score = "n/a" if not math.isfinite(r["score"]) else (
+            _fmt(r["score"], 2) + ("" if lo == hi else _interval(lo, hi, 2)))
+        cells.append([r["scenario"], r["agent"], r["leg"], r["heuristic"] or "none",
+                      _delta_return(r) if r["heuristic"] else "n/a", r["verdict"] or "n/a",
+                      str(r["n_pairs"]), score, _fmt(r["heuristic_score"], 2)])
+    pct = round(CONFIDENCE * 100)
+    return [f"Each agent against the best heuristic of its own leg in each group (the "
+            f"heuristic of that leg with the highest mean return there), on the same landings: "
+            f"the difference of mean returns, agent minus heuristic, with its paired bootstrap "
+            f"{pct} % interval (over one landing the difference is exact and its sign gives the "
+            f"verdict), and the normalised scores (0: the leg's passive design, 1: its oracle).",
+            "", *_markdown(heads, cells, align), ""]
+
+
 def _agents_compared(ev: Evaluation, scenario: str) -> list[str]:
     return list(dict.fromkeys(r.policy for r in ev.group_results(scenario)
                               if r.kind == "agent"))
@@ -336,6 +405,24 @@ def print_tables(ev: Evaluation, console: Any = None) -> None:
             table.add_row(row["policy"], row["kind"], escape(_delta_return(row)),
                           row["verdict"], *_delta_cells(row["delta"]))
         console.print(table)
+    rows = against_best_heuristics(ev)
+    if rows:
+        table = Table(title="Each agent against the best heuristic of its leg, per group "
+                            "(paired 95 % intervals; one landing: exact)", title_justify="left")
+        for k, head in enumerate(["group", "agent", "best heuristic of the leg",
+                                  "Δ return [95 % CI]", "verdict", "landings",
+                                  "agent's score", "heuristic's score"]):
+            table.add_column(escape(head), justify="left" if k in (0, 1, 2, 4) else "right",
+                             no_wrap=True)
+        for r in rows:
+            lo, hi = r["score_ci"]
+            score = "n/a" if not math.isfinite(r["score"]) else (
+                _fmt(r["score"], 2) + ("" if lo == hi else _interval(lo, hi, 2)))
+            table.add_row(r["scenario"], r["agent"], r["heuristic"] or "none",
+                          escape(_delta_return(r)) if r["heuristic"] else "n/a",
+                          r["verdict"] or "n/a", str(r["n_pairs"]), escape(score),
+                          _fmt(r["heuristic_score"], 2))
+        console.print(table)
 
 
 def _plain(obj: Any) -> Any:
@@ -361,6 +448,7 @@ def to_json(ev: Evaluation) -> dict[str, Any]:
         "comparison": compare(ev),
         "comparisons": [compare(ev, scenario, name) for name in _agents_compared(ev, scenario)],
         "statements": headline_markdown(ev),
+        "against_best_heuristics": against_best_heuristics(ev),
         "wall_time_s": round(ev.wall_time_s, 2),
     })
 
@@ -596,6 +684,10 @@ def write_report(ev: Evaluation, out: str | Path, command: str = "vrd-gym evalua
                 if other is not None:
                     lines += [f"### {name} against the baselines and heuristics", ""]
                     lines += _comparison_markdown(other) + [""]
+    against = heuristics_markdown(ev)
+    if against:
+        lines += ["## Each agent against the best heuristic of its leg, per group", ""]
+        lines += against
     lines += ["## Tables", ""] + markdown_tables(ev)
     notes = sorted({f"`{r.leg}`: {r.normalised_note}" for r in ev.results
                     if r.normalised_note and r.leg})

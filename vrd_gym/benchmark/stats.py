@@ -14,6 +14,12 @@ passive design of the policy's own leg and 1 for the oracle of that leg, on the 
     score = (mean R_policy - mean R_passive) / (mean R_oracle - mean R_passive)
 
 over the episodes all three ran (the oracle's: the first ones of a randomised case).
+
+Several training runs (seeds) of one agent are summarised by the interquartile mean (IQM, the
+mean of the middle half; Agarwal et al. 2021) of the per-run results, :func:`iqm_of_runs`: with
+its paired bootstrap interval over the landings (every run and the reference on the same
+landings; the runs themselves, a handful, are too few to resample, so each run's own result is
+reported beside it).
 """
 
 from __future__ import annotations
@@ -35,6 +41,8 @@ __all__ = [
     "METRICS",
     "N_RESAMPLES",
     "episode_records",
+    "iqm",
+    "iqm_of_runs",
     "normalised_score",
     "paired_difference",
     "return_gap",
@@ -186,6 +194,44 @@ def normalised_score(returns: Sequence[float] | np.ndarray,
 
     value = float(score(r, p, o))
     lo, hi = _interval((r, p, o), score, value, seed)
+    return value, lo, hi
+
+
+def iqm(values: Sequence[float] | np.ndarray, axis: int = -1) -> Any:
+    """The interquartile mean: the mean of the values left when the lowest and the highest
+    quarter are cut (``scipy.stats.trim_mean(values, 0.25)``; of fewer than 4 values, the
+    mean)."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size == 0:
+        raise ValueError("iqm needs at least one value")
+    return sps.trim_mean(x, 0.25, axis=axis)
+
+
+def iqm_of_runs(runs: Sequence[Sequence[float] | np.ndarray],
+                reference: Sequence[float] | np.ndarray | None = None,
+                seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
+    """The IQM over runs of each run's mean return on the same landings (``runs[k][i]``: run
+    ``k`` on landing ``i``), minus the ``reference``'s mean on them if given (a paired
+    difference), with the paired bootstrap 95 % interval over the landings:
+    ``(value, ci_low, ci_high)``."""
+    cols = [np.asarray(r, dtype=np.float64) for r in runs]
+    if not cols:
+        raise ValueError("iqm_of_runs needs at least one run")
+    if reference is not None:
+        ref = np.asarray(reference, dtype=np.float64)
+        cols = [c - ref if c.shape == ref.shape else c for c in cols]
+        if any(c.shape != ref.shape for c in cols):
+            raise ValueError("every run and the reference must be on the same landings")
+    n = cols[0].size
+    if n == 0 or any(c.shape != (n,) for c in cols):
+        raise ValueError("every run must be a vector of returns on the same landings; got "
+                         f"shapes {[c.shape for c in cols]}")
+
+    def statistic(*xs: np.ndarray, axis: int = -1) -> np.ndarray:
+        return iqm(np.stack([x.mean(axis=axis) for x in xs]), axis=0)
+
+    value = float(statistic(*cols))
+    lo, hi = _interval(tuple(cols), statistic, value, seed)
     return value, lo, hi
 
 

@@ -8,6 +8,8 @@
 * :mod:`~vrd_gym.policies.heuristics`: the semi-active controllers written from the physics;
 * :mod:`~vrd_gym.policies.agent`: trained stable-baselines3 agents (stable-baselines3 imported
   only when one is loaded);
+* :mod:`~vrd_gym.policies.residual`: a trained, bounded correction on top of a law
+  (:class:`ResidualPolicy`, and the training environments' wrappers);
 * :mod:`~vrd_gym.policies.oracle`: the trajectory-optimised bound of a leg's actuators;
 * :mod:`~vrd_gym.policies.registry`: the names (``make_policy("constant-force")``) and what a
   user may type (:func:`resolve_policies`);
@@ -30,6 +32,7 @@ from .registry import (
     register,
     resolve_policies,
 )
+from .residual import ResidualPolicy, ResidualWrapper, residual_vec_env
 
 __all__ = [
     "POLICY_GROUPS",
@@ -44,6 +47,8 @@ __all__ = [
     "Policy",
     "PolicySpec",
     "RatchetAtInversion",
+    "ResidualPolicy",
+    "ResidualWrapper",
     "Rollout",
     "Skyhook",
     "load_agent",
@@ -51,6 +56,7 @@ __all__ = [
     "passive_name",
     "policy_names",
     "register",
+    "residual_vec_env",
     "resolve_policies",
     "rollout",
     "shipped_agents",

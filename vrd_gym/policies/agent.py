@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .base import Policy
+from .residual import ResidualPolicy, make_base
 
 __all__ = [
     "AGENT_ENV_KEYS",
@@ -125,12 +126,15 @@ def _algo_of(model_path: Path) -> str:
                      "beside it")
 
 
-def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
+def load_agent(path: str | Path, name: str | None = None) -> Policy:
     """A trained model as a policy: ``path`` is ``model.zip`` or a folder holding it.
 
     ``vecnormalize.pkl`` beside the model supplies the observation statistics; ``run.json``
     (written by ``python -m agents.train``) the algorithm and the environment arguments the
-    agent was trained with (:data:`AGENT_ENV_KEYS`). Imports stable-baselines3.
+    agent was trained with (:data:`AGENT_ENV_KEYS`) and, for a correction trained on top of a
+    law (``run.json``'s ``residual``: the law's entry point and arguments, the bound of the
+    correction), that law: the result is then a :class:`~vrd_gym.policies.residual.
+    ResidualPolicy` of the law and the agent. Imports stable-baselines3.
     """
     p = Path(path)
     model_path = p / "model.zip" if p.is_dir() else p
@@ -155,6 +159,7 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
             norm = pickle.load(fh)  # noqa: S301 - a file of the user's own training run
         norm.training = False
     env_overrides: dict[str, Any] = {}
+    info: dict[str, Any] = {}
     repeat = stack = 1
     description = f"{algo.upper()} ({model_path})"
     run = model_path.parent / "run.json"
@@ -177,8 +182,19 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
             name = model_path.stem
         else:  # agents.train's default layout is RUN/final/model.zip: name it after RUN
             name = folder.parent.name if folder.name == "final" else folder.name
-    return AgentPolicy(model, norm, name=name, env_overrides=env_overrides,
-                       description=description, action_repeat=repeat, frame_stack=stack)
+    agent = AgentPolicy(model, norm, name=name, env_overrides=env_overrides,
+                        description=description, action_repeat=repeat, frame_stack=stack)
+    residual = info.get("residual") if run.is_file() else None
+    if not residual:
+        return agent
+    # a correction trained on top of a law (agents.train --residual): the law, then the agent
+    base = make_base(residual["entry_point"], residual.get("kwargs") or {})
+    agent.name = f"{name} (correction)"
+    return ResidualPolicy(base, agent, residual["scale"],
+                          observe_base=bool(residual.get("observe_base", False)),
+                          mode=str(residual.get("mode", "action")), name=name,
+                          description=f"{description}, a correction (bound {residual['scale']}) "
+                                      f"on {residual.get('base', base.name)}")
 
 
 def shipped_agents(agents_dir: str | Path | None = DEFAULT_AGENTS_DIR) -> dict[str, Path]:

@@ -9,6 +9,7 @@ it takes (``max_episodes``) and whether it plans with each episode's parameters
 
 from __future__ import annotations
 
+import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
@@ -19,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from ..envs import EnvConfig
 
-__all__ = ["ConstantPolicy", "Policy"]
+__all__ = ["ConstantPolicy", "Policy", "policy_from_entry_point"]
 
 
 class Policy(ABC):
@@ -95,3 +96,19 @@ class ConstantPolicy(Policy):
         if obs.ndim == 1:
             return self.action.copy()
         return np.tile(self.action, (obs.shape[0], 1))
+
+
+def policy_from_entry_point(entry_point: str, kwargs: Mapping[str, Any] | None = None) -> Policy:
+    """The policy of an entry point ``"module:attr"``: a :class:`Policy` as it is, or a class or
+    factory called with ``kwargs``; ValueError if it cannot be imported or gives no policy."""
+    module, _, attr = entry_point.partition(":")
+    try:
+        obj = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ValueError(f"cannot import policy {entry_point!r}: {exc}") from None
+    if not isinstance(obj, Policy) and callable(obj):
+        obj = obj(**dict(kwargs or {}))
+    if not isinstance(obj, Policy):
+        raise ValueError(f"{entry_point!r} is not a vrd_gym.policies.Policy (nor a factory of "
+                         "one)")
+    return obj

@@ -120,12 +120,25 @@ class HeuristicPolicy(Policy):
     # ---------------------------------------------------------------------- state --
     def reset(self, n: int = 1) -> None:
         self.n = int(n)
-        self.step_count = 0
+        self.steps = np.zeros(self.n, dtype=np.int64)  # each row's steps of its episode
         self.latched = np.zeros(self.n, dtype=np.bool_)
         self.v_prev = np.zeros(self.n)
         self.gravity = np.full(self.n, self.params.gravity_m_s2)
         self.y_touchdown = np.zeros(self.n)
         self.v_touchdown = np.zeros(self.n)
+
+    def reset_rows(self, rows: np.ndarray | list[int]) -> None:
+        """Start a new episode in the given rows only (the others go on): a vector environment
+        that resets its sub-environments one by one (training) keeps one controller."""
+        idx = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n):
+            raise ValueError(f"rows = {rows!r} must index the {self.n} episodes of the batch")
+        self.steps[idx] = 0
+        self.latched[idx] = False
+        self.v_prev[idx] = 0.0
+        self.gravity[idx] = self.params.gravity_m_s2
+        self.y_touchdown[idx] = 0.0
+        self.v_touchdown[idx] = 0.0
 
     # ------------------------------------------------------------------------ act --
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -137,7 +150,7 @@ class HeuristicPolicy(Policy):
         m = self._measure(o)
         c_total = self.damping(m)
         ratchet = self.ratchet(m)
-        self.step_count += 1
+        self.steps += 1
         a = np.empty((o.shape[0], 2))
         a[:, 0] = self.damping_to_action(c_total - self.c_passive)
         a[:, 1] = np.where(ratchet, 1.0, -1.0)
@@ -151,11 +164,10 @@ class HeuristicPolicy(Policy):
         accel = v["specific_force_m_s2"]
         phi = v["deflection_fraction"] * self.stroke_angle  # the design's full stroke angle
         rate = v["deflection_rate_rad_s"]
-        if self.step_count == 0:
-            self.y_touchdown = y.copy()
-            self.v_touchdown = np.maximum(-vy, 0.0)
-        else:
-            self.gravity = accel - (vy - self.v_prev) / self.ctrl_dt
+        first = self.steps == 0  # an episode's first observation: the touchdown
+        self.y_touchdown = np.where(first, y, self.y_touchdown)
+        self.v_touchdown = np.where(first, np.maximum(-vy, 0.0), self.v_touchdown)
+        self.gravity = np.where(first, self.gravity, accel - (vy - self.v_prev) / self.ctrl_dt)
         self.v_prev = vy.copy()
         theta = self.theta0 + phi
         return {"y": y, "vy": vy, "accel": accel, "phi": phi, "rate": rate, "theta": theta,
@@ -168,8 +180,7 @@ class HeuristicPolicy(Policy):
 
     def ratchet_at_inversion(self, m: dict[str, np.ndarray]) -> np.ndarray:
         """Latched from the first step at which the chassis is no longer moving down."""
-        if self.step_count > 0:
-            self.latched |= m["vy"] >= 0.0
+        self.latched |= (m["vy"] >= 0.0) & (self.steps > 0)
         return self.latched.copy()
 
     # ------------------------------------------------------------ the control law --
@@ -221,6 +232,10 @@ class ConstantForce(HeuristicPolicy):
     saturates as the lever arm grows over the stroke) it corrects instead of bottoming out.
     ``stroke_fraction`` (``f``, default 0.9) keeps a margin for those.
 
+    The mass is the one parameter of the law the landing draws and the lander does not
+    measure: a residual agent may correct it (:meth:`correct`, a factor on ``m`` per row; see
+    :mod:`vrd_gym.policies.residual`).
+
     Args:
         stroke_fraction: ``f`` in (0, 1].
         mass_kg: the chassis mass ``m`` the law assumes (default: the design's); the episode's
@@ -230,6 +245,8 @@ class ConstantForce(HeuristicPolicy):
 
     name = "constant-force"
     description = "damping for the constant foot force that stops in the stroke, then ratchet"
+    #: The parameters :meth:`correct` takes per row: the logarithm of the factor on ``m``.
+    correction_dim = 1
 
     def __init__(self, params: LanderParams | None = None, *, stroke_fraction: float = 0.9,
                  mass_kg: float | None = None, **kwargs: Any):
@@ -245,12 +262,26 @@ class ConstantForce(HeuristicPolicy):
             raise ValueError(f"mass_kg = {mass_kg!r} must be positive")
         self.drum_force = self.params.design_foot_force_N
 
+    def reset(self, n: int = 1) -> None:
+        super().reset(n)
+        self.mass_factor = np.ones(self.n)  # the correction of the assumed mass, per row
+
+    def reset_rows(self, rows: np.ndarray | list[int]) -> None:
+        super().reset_rows(rows)
+        self.mass_factor[np.asarray(rows, dtype=np.int64).reshape(-1)] = 1.0
+
+    def correct(self, x: np.ndarray) -> None:
+        """From this step on, row ``i`` assumes the mass ``m exp(x[i, 0])`` (``x``: ``(n, 1)``,
+        the logarithm of the factor; 0 is the law itself)."""
+        x = np.asarray(x, dtype=np.float64).reshape(self.n, self.correction_dim)
+        self.mass_factor = np.exp(x[:, 0])
+
     def damping(self, m: dict[str, np.ndarray]) -> np.ndarray:
         v = np.maximum(-m["vy"], 0.0)
         travelled = self.y_touchdown - m["y"]
         left = np.maximum(self.stroke_fraction * self.stroke - travelled, 1e-3)
         a_req = v * v / (2.0 * left)
-        force = (self.mass_kg / 3.0) * (self.gravity + a_req)
+        force = (self.mass_kg * self.mass_factor / 3.0) * (self.gravity + a_req)
         c = (force - self.drum_force) * m["lever"] ** 2 / np.maximum(v, _V_EPS)
         # after the inversion point the ratchet holds the leg; the damper stays open
         return np.where(self.latched | (v <= 0.0), self.c_passive, c)

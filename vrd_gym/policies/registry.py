@@ -18,7 +18,6 @@ policy of your own as ``module:attr``.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +26,7 @@ from typing import Any
 
 from .. import ENV_ID
 from .agent import DEFAULT_AGENTS_DIR, load_agent, shipped_agents
-from .base import Policy
+from .base import Policy, policy_from_entry_point
 
 __all__ = [
     "GROUPS",
@@ -60,7 +59,7 @@ class PolicySpec:
 
     def make(self) -> Policy:
         """A new policy of this spec (its name set to the registered one)."""
-        policy = _call_entry_point(self.entry_point, dict(self.kwargs))
+        policy = policy_from_entry_point(self.entry_point, dict(self.kwargs))
         policy.name = self.name
         return policy
 
@@ -95,20 +94,6 @@ def make_policy(name: str) -> Policy:
     if spec is None:
         raise ValueError(f"unknown policy {name!r}; valid: {', '.join(REGISTRY)}")
     return spec.make()
-
-
-def _call_entry_point(entry_point: str, kwargs: dict[str, Any]) -> Policy:
-    module, _, attr = entry_point.partition(":")
-    try:
-        obj = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f"cannot import policy {entry_point!r}: {exc}") from None
-    if not isinstance(obj, Policy) and callable(obj):
-        obj = obj(**kwargs)
-    if not isinstance(obj, Policy):
-        raise ValueError(f"{entry_point!r} is not a vrd_gym.policies.Policy (nor a factory of "
-                         "one)")
-    return obj
 
 
 def resolve_policies(spec: str | Sequence[str],
@@ -146,7 +131,7 @@ def resolve_policies(spec: str | Sequence[str],
         elif name.endswith(".zip") or Path(name).is_dir():
             add(load_agent(name))
         elif ":" in name:
-            add(_call_entry_point(name, {}))
+            add(policy_from_entry_point(name, {}))
         else:
             valid = [*POLICY_GROUPS, *policy_names(env_id=env_id), *agents]
             raise ValueError(f"unknown policy {name!r}; valid: {', '.join(valid)} "
