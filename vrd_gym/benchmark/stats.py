@@ -15,11 +15,15 @@ passive design of the policy's own leg and 1 for the oracle of that leg, on the 
 
 over the episodes all three ran (the oracle's: the first ones of a randomised case).
 
-Several training runs (seeds) of one agent are summarised by the interquartile mean (IQM, the
-mean of the middle half; Agarwal et al. 2021) of the per-run results, :func:`iqm_of_runs`: with
-its paired bootstrap interval over the landings (every run and the reference on the same
-landings; the runs themselves, a handful, are too few to resample, so each run's own result is
-reported beside it).
+The interquartile mean (:func:`iqm`, :func:`iqm_interval`) summarises independent runs (the
+seeds of a training sweep): the mean of the middle half of the values (``scipy.stats.
+trim_mean`` cutting a quarter at each end), robust to one lucky or failed seed, with a
+bootstrap interval over the runs.
+
+:func:`iqm_of_runs` is the same IQM over the runs of each run's mean on the same landings (minus
+a reference's, paired), with its bootstrap interval over the landings instead (every run and the
+reference on the same landings): the landings' sampling spread of the IQM, for a handful of runs
+too few to resample themselves.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ __all__ = [
     "N_RESAMPLES",
     "episode_records",
     "iqm",
+    "iqm_interval",
     "iqm_of_runs",
     "normalised_score",
     "paired_difference",
@@ -197,14 +202,25 @@ def normalised_score(returns: Sequence[float] | np.ndarray,
     return value, lo, hi
 
 
-def iqm(values: Sequence[float] | np.ndarray, axis: int = -1) -> Any:
-    """The interquartile mean: the mean of the values left when the lowest and the highest
-    quarter are cut (``scipy.stats.trim_mean(values, 0.25)``; of fewer than 4 values, the
-    mean)."""
+def iqm(values: Sequence[float] | np.ndarray) -> float:
+    """The interquartile mean: the mean of the values left when a quarter is cut from each end
+    (``scipy.stats.trim_mean(values, 0.25)``; fewer than four values keep them all); NaN for
+    none."""
     x = np.asarray(values, dtype=np.float64)
-    if x.size == 0:
-        raise ValueError("iqm needs at least one value")
-    return sps.trim_mean(x, 0.25, axis=axis)
+    if x.ndim != 1:
+        raise ValueError(f"iqm needs a vector of values; got shape {x.shape}")
+    return float(sps.trim_mean(x, 0.25)) if x.size else math.nan
+
+
+def iqm_interval(values: Sequence[float] | np.ndarray,
+                 seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
+    """:func:`iqm` of independent runs and its bootstrap 95 % interval over the runs
+    (resampling the runs, BCa, seeded): ``(iqm, ci_low, ci_high)``; the interval is NaN for
+    fewer than two runs (and a point where the runs agree)."""
+    x = np.asarray(values, dtype=np.float64)
+    value = iqm(x)
+    lo, hi = _interval((x,), lambda s, axis: sps.trim_mean(s, 0.25, axis=axis), value, seed)
+    return value, lo, hi
 
 
 def iqm_of_runs(runs: Sequence[Sequence[float] | np.ndarray],
@@ -228,7 +244,7 @@ def iqm_of_runs(runs: Sequence[Sequence[float] | np.ndarray],
                          f"shapes {[c.shape for c in cols]}")
 
     def statistic(*xs: np.ndarray, axis: int = -1) -> np.ndarray:
-        return iqm(np.stack([x.mean(axis=axis) for x in xs]), axis=0)
+        return sps.trim_mean(np.stack([x.mean(axis=axis) for x in xs]), 0.25, axis=0)
 
     value = float(statistic(*cols))
     lo, hi = _interval(tuple(cols), statistic, value, seed)

@@ -19,7 +19,7 @@
 
 from .agent import AgentPolicy, load_agent, shipped_agents
 from .base import ConstantPolicy, Policy
-from .episodes import Rollout, rollout
+from .episodes import Rollout, join_rollouts, rollout
 from .heuristics import ConstantForce, HeuristicPolicy, RatchetAtInversion, Skyhook
 from .oracle import OraclePolicy, OracleSettings
 from .passive import PassiveBaseline, passive_name
@@ -51,6 +51,7 @@ __all__ = [
     "ResidualWrapper",
     "Rollout",
     "Skyhook",
+    "join_rollouts",
     "load_agent",
     "make_policy",
     "passive_name",
