@@ -1,7 +1,7 @@
 """Distil a privileged teacher into a residual student by DAgger (Ross et al. 2011).
 
-    python -m agents.distil --config agents/hyperparams/ppo-residual.yml --seed 0
-    python -m agents.distil --iterations 12 --decisions 256 --out runs/dagger/final
+    python -m agents.distil --seed 0            # the shipped dagger-mass (pretrained/MANIFEST.md)
+    python -m agents.distil --config agents/hyperparams/ppo-residual.yml --out runs/dagger/final
 
 The teacher is the ``constant-force`` law told each landing's chassis mass (a privileged
 controller, :class:`KnownMassTeacher`: the one parameter the law assumes and the episode
@@ -16,6 +16,14 @@ ratchet, after which the law's action does not depend on the mass), and the stud
 to all of them by least squares after each iteration. The observation statistics
 (``VecNormalize``) are gathered during the first iteration and then frozen, so that every kept
 observation is normalised alike.
+
+A correction of the law's mass is then given a deadband (:mod:`vrd_gym.policies.residual`):
+the student is flown on ``eval_episodes`` landings of the training domain with the chassis mass
+fixed at the law's own (seeds from ``agents.train.EVAL_SEED``; there the correct correction is
+none), and the ``deadband_quantile`` quantile (default 0.99) of the magnitude of its corrections
+before the ratchet latches becomes the deadband: a correction no larger than the student's own
+error where none is due is dropped, so the law is kept where the student cannot tell the mass
+from the law's. The rule is fixed before any benchmark landing is flown, on training landings.
 
 The result is saved as ``agents.train`` saves a run (``model.zip`` of PPO, ``vecnormalize.pkl``,
 ``run.json`` with the residual, ``evaluations.csv``, ``learning_curve.png``; the periodic
@@ -55,11 +63,12 @@ from agents.train import (
 from vrd_gym import ENV_ID
 from vrd_gym.benchmark import episode_records, summarise
 from vrd_gym.envs import EnvConfig
+from vrd_gym.envs.domain import TABLE5_RANGES
 from vrd_gym.policies import AgentPolicy, ConstantForce, rollout
 from vrd_gym.policies.residual import DEFAULT_BASE, residual_vec_env
 from vrd_gym.sb3 import make_vec_env
 
-DEFAULT_CONFIG = HYPERPARAMS_DIR / "ppo-residual.yml"
+DEFAULT_CONFIG = HYPERPARAMS_DIR / "dagger-mass.yml"
 
 
 class KnownMassTeacher(ConstantForce):
@@ -131,19 +140,55 @@ def _labels_wrapper(venv: Any, teacher: KnownMassTeacher) -> Any:
     return TeacherLabels(venv)
 
 
+def calibrate_deadband(agent: AgentPolicy, residual: dict[str, Any],
+                       env_kwargs: dict[str, Any], n_episodes: int,
+                       quantile: float) -> tuple[float, dict[str, float]]:
+    """The deadband of a mass correction (see the module docstring): the ``quantile`` of the
+    magnitude of the student's corrections before the law latches its ratchet, on
+    ``n_episodes`` landings of the training domain (``env_kwargs``) with the chassis mass fixed
+    at the law's (seeds from :data:`EVAL_SEED`). Returns it and the spread it came from."""
+    if not 0.0 <= quantile <= 1.0:
+        raise ValueError(f"deadband_quantile = {quantile!r} must be in [0, 1]")
+    policy = _with_residual(agent, {**residual, "deadband": 0.0})
+    base = policy.base
+    domain = env_kwargs.get("domain", "table5")
+    ranges = dict(TABLE5_RANGES) if domain == "table5" else dict(domain)
+    ranges["lander_mass_kg"] = float(base.mass_kg)
+    config = EnvConfig(**{**env_kwargs, "domain": ranges})
+    seen: list[np.ndarray] = []
+    correct = base.correct
+
+    def record(x: np.ndarray) -> None:
+        x = np.asarray(x, dtype=np.float64).reshape(base.n, -1)
+        seen.append(np.abs(x[~base.latched, 0]))
+        correct(x)
+
+    base.correct = record
+    try:
+        rollout(policy, config, n_episodes=n_episodes, seed=EVAL_SEED)
+    finally:
+        del base.correct  # the method of the class again
+    mags = np.concatenate(seen) if seen else np.zeros(1)
+    band = float(np.quantile(mags, quantile))
+    return band, {"quantile": quantile, "deadband": band, "median": float(np.median(mags)),
+                  "max": float(mags.max()), "corrections": int(mags.size),
+                  "landings": n_episodes, "mass_kg": float(base.mass_kg)}
+
+
 def distil(
     *,
     config: str | Path = DEFAULT_CONFIG,
     seed: int = 0,
     iterations: int = 10,
     decisions: int = 256,
-    epochs: int = 8,
+    epochs: int = 16,
     batch_size: int = 2048,
     learning_rate: float = 1e-3,
     teacher_delay: int | None = None,
     env_kwargs: dict[str, Any] | None = None,
     out: str | Path | None = None,
     eval_episodes: int = 100,
+    deadband_quantile: float | None = 0.99,
     verbose: int = 1,
     command: str | None = None,
 ) -> Path:
@@ -154,7 +199,9 @@ def distil(
     ``batch_size`` (Adam, ``learning_rate``), then the periodic evaluation. The teacher knows
     the mass from ``teacher_delay`` control steps after touchdown on (default: one decision of
     the student, its frame skip: its first decision has measured nothing and is labelled with
-    the law's own mass).
+    the law's own mass). ``deadband_quantile``: the calibration of a mass correction's
+    deadband (:func:`calibrate_deadband`; None: none), after the last iteration; the last
+    periodic evaluation is then the student with its deadband.
     """
     import torch  # noqa: PLC0415 - optional dependency (the train extra)
 
@@ -274,6 +321,18 @@ def distil(
         if verbose:
             print(f"  fit: mean squared error {fit:.5f}, labels' variance "
                   f"{rows[-1]['label_var']:.5f}, {n} decisions", file=sys.stderr)
+    calibration = None
+    if parameter and deadband_quantile is not None:
+        agent = AgentPolicy(model, model.get_vec_normalize_env(),
+                            action_repeat=hp["action_repeat"], frame_stack=hp["frame_stack"])
+        band, calibration = calibrate_deadband(agent, residual, kwargs, eval_episodes,
+                                               deadband_quantile)
+        residual = {**residual, "deadband": band}
+        evaluate(iterations + 1, total)  # the student with its deadband
+        rows[-1].update(bc_mse=rows[-2]["bc_mse"], label_var=rows[-2]["label_var"])
+        if verbose:
+            print(f"deadband {band:.4f} (the {deadband_quantile:g} quantile of "
+                  f"{calibration['corrections']} corrections at the law's mass)", file=sys.stderr)
     wall, cpu = time.perf_counter() - t0, _cpu_time_s() - cpu0
     references = reference_scores(kwargs, eval_episodes)
 
@@ -307,6 +366,7 @@ def distil(
         "hyperparams": raw,
         "env_kwargs": kwargs,
         "residual": residual,
+        "deadband_calibration": calibration,
         "final_eval": rows[-1],
         "best_eval": max(rows, key=lambda r: r["return_mean"]),
         "eval": {"episodes": eval_episodes, "seed": EVAL_SEED, "every": "iteration",
@@ -326,12 +386,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=str(DEFAULT_CONFIG), metavar="FILE",
                         help="rl-zoo3-format YAML with a ResidualWrapper entry (default "
-                             "agents/hyperparams/ppo-residual.yml)")
+                             "agents/hyperparams/dagger-mass.yml)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--iterations", type=int, default=10, metavar="N")
     parser.add_argument("--decisions", type=int, default=256, metavar="N",
                         help="decisions of every lander per iteration")
-    parser.add_argument("--epochs", type=int, default=8, metavar="N")
+    parser.add_argument("--epochs", type=int, default=16, metavar="N")
     parser.add_argument("--batch-size", type=int, default=2048, metavar="N")
     parser.add_argument("--learning-rate", type=float, default=1e-3, metavar="LR")
     parser.add_argument("--teacher-delay", type=int, metavar="STEPS",
@@ -341,6 +401,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", metavar="DIR", help="output folder (default "
                         "runs/dagger_seedS/final)")
     parser.add_argument("--eval-episodes", type=int, default=100, metavar="N")
+    parser.add_argument("--deadband-quantile", type=float, default=0.99, metavar="Q",
+                        help="a mass correction's deadband: this quantile of the student's "
+                             "corrections at the law's own mass (default 0.99; -1: none)")
     parser.add_argument("-v", "--verbose", type=int, default=1)
     args = parser.parse_args(argv)
     shown = list(sys.argv[1:] if argv is None else argv)
@@ -350,7 +413,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                      decisions=args.decisions, epochs=args.epochs, batch_size=args.batch_size,
                      learning_rate=args.learning_rate, teacher_delay=args.teacher_delay,
                      env_kwargs=parse_env_kwargs(args.env_kwargs), out=args.out,
-                     eval_episodes=args.eval_episodes, verbose=args.verbose, command=command)
+                     eval_episodes=args.eval_episodes,
+                     deadband_quantile=(None if args.deadband_quantile < 0
+                                        else args.deadband_quantile),
+                     verbose=args.verbose, command=command)
     except ValueError as exc:
         parser.error(str(exc))
     print(f"saved {out / 'model.zip'}")

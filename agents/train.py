@@ -178,12 +178,12 @@ def _wrappers(wrappers: Any) -> tuple[int, dict[str, Any] | None]:
 
 def residual_spec(base: str = DEFAULT_BASE, scale: Any = 1.0, observe_base: bool = False,
                   base_kwargs: dict[str, Any] | None = None,
-                  mode: str = "action") -> dict[str, Any]:
+                  mode: str = "action", deadband: float = 0.0) -> dict[str, Any]:
     """A residual's description as ``run.json`` keeps it: the law (a registered name such as
     ``constant-force``, or an entry point ``module:attr`` with ``base_kwargs``) as its entry
-    point and arguments, the bound of the correction per component, ``observe_base`` and
-    ``mode`` (``action`` or ``parameter``: see :mod:`vrd_gym.policies.residual`). ValueError
-    for an unknown name, mode or a bad bound."""
+    point and arguments, the bound of the correction per component, ``observe_base``,
+    ``mode`` (``action`` or ``parameter``) and ``deadband`` (see
+    :mod:`vrd_gym.policies.residual`). ValueError for an unknown name, mode or a bad bound."""
     if ":" in base:
         name, entry, kwargs = base, base, dict(base_kwargs or {})
         for registered, spec in REGISTRY.items():
@@ -199,9 +199,9 @@ def residual_spec(base: str = DEFAULT_BASE, scale: Any = 1.0, observe_base: bool
     scale_list = [float(x) for x in np.atleast_1d(np.asarray(scale, dtype=np.float64))]
     residual_scale(scale_list, 2 if len(scale_list) == 1 else len(scale_list))  # validates
     ResidualPolicy(make_base(entry, kwargs), ConstantPolicy([0.0]), scale_list,
-                   observe_base=observe_base, mode=mode)  # validates the combination
+                   observe_base=observe_base, mode=mode, deadband=deadband)  # validates
     return {"base": name, "entry_point": entry, "kwargs": kwargs, "scale": scale_list,
-            "observe_base": bool(observe_base), "mode": mode}
+            "observe_base": bool(observe_base), "mode": mode, "deadband": float(deadband)}
 
 
 def _with_residual(agent: Policy, residual: dict[str, Any] | None) -> Policy:
@@ -209,7 +209,8 @@ def _with_residual(agent: Policy, residual: dict[str, Any] | None) -> Policy:
         return agent
     base = make_base(residual["entry_point"], residual["kwargs"])
     return ResidualPolicy(base, agent, residual["scale"], observe_base=residual["observe_base"],
-                          mode=residual.get("mode", "action"), name=agent.name)
+                          mode=residual.get("mode", "action"),
+                          deadband=float(residual.get("deadband", 0.0)), name=agent.name)
 
 
 def parse_env_kwargs(items: Sequence[str]) -> dict[str, Any]:
@@ -527,7 +528,8 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
         given = dict(hp["residual"])
         residual = residual_spec(given.pop("base", DEFAULT_BASE), given.pop("scale", 1.0),
                                  bool(given.pop("observe_base", False)),
-                                 given.pop("base_kwargs", None), given.pop("mode", "action"))
+                                 given.pop("base_kwargs", None), given.pop("mode", "action"),
+                                 float(given.pop("deadband", 0.0)))
         if given:
             raise ValueError(f"unknown ResidualWrapper arguments {sorted(given)}")
     total = hp["n_timesteps"]
@@ -543,7 +545,8 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
     if residual:  # the law at every control step: inside the frame skip
         venv = residual_vec_env(venv, residual["entry_point"], base_kwargs=residual["kwargs"],
                                 scale=residual["scale"], observe_base=residual["observe_base"],
-                                mode=residual["mode"])
+                                mode=residual["mode"],
+                                deadband=float(residual.get("deadband", 0.0)))
     if hp["action_repeat"] > 1:
         venv = action_repeat_wrapper(venv, hp["action_repeat"])
     resume = Path(resume) if resume is not None else None

@@ -22,6 +22,7 @@ from vrd_gym.policies import (
 from vrd_gym.policies.residual import (
     correction_observation,
     make_base,
+    parameter_correction,
     residual_action,
     residual_scale,
 )
@@ -59,6 +60,27 @@ def test_the_residual_arithmetic():
             residual_scale(bad, 2)
     seen = correction_observation(np.zeros((3, 9), np.float32), np.ones((3, 2)))
     assert seen.shape == (3, 11) and seen.dtype == np.float32 and seen[0, -1] == 1.0
+
+
+def test_a_deadband_drops_the_small_corrections_and_keeps_the_large_ones():
+    s = residual_scale([0.5, 1.0], 2)
+    a = residual_action([[0.0, 0.0], [0.0, 0.0]], [[0.2, 0.5], [0.6, -0.05]], s, deadband=0.2)
+    np.testing.assert_allclose(a, [[0.0, 0.5], [0.3, 0.0]])  # |0.1| and |-0.05| dropped
+    np.testing.assert_allclose(parameter_correction([[0.1], [-0.8]], residual_scale(0.75, 1),
+                                                    deadband=0.1), [[0.0], [-0.6]])
+    with pytest.raises(ValueError, match="deadband"):
+        ResidualPolicy(make_policy("constant-force"), ConstantPolicy([0.0]), [0.75],
+                       mode="parameter", deadband=-0.1)
+    # a mass correction inside the band is the law itself, landing by landing
+    law = make_policy("constant-force")
+    banded = ResidualPolicy(make_policy("constant-force"), ConstantPolicy([0.2]), [0.75],
+                            mode="parameter", deadband=0.16)
+    assert np.array_equal(rollout(law, CONFIG, n_episodes=6, seed=3).returns,
+                          rollout(banded, CONFIG, n_episodes=6, seed=3).returns)
+    outside = ResidualPolicy(make_policy("constant-force"), ConstantPolicy([0.2]), [0.75],
+                             mode="parameter", deadband=0.14)
+    assert not np.array_equal(rollout(law, CONFIG, n_episodes=6, seed=3).returns,
+                              rollout(outside, CONFIG, n_episodes=6, seed=3).returns)
 
 
 def test_a_zero_correction_is_the_law_itself():

@@ -234,7 +234,8 @@ def load_agent(path: str | Path, name: str | None = None) -> Policy:
     agent.name = f"{name} (correction)"
     return ResidualPolicy(base, agent, residual["scale"],
                           observe_base=bool(residual.get("observe_base", False)),
-                          mode=str(residual.get("mode", "action")), name=name,
+                          mode=str(residual.get("mode", "action")),
+                          deadband=float(residual.get("deadband", 0.0)), name=name,
                           description=f"{description}, a correction (bound {residual['scale']}) "
                                       f"on {residual.get('base', base.name)}")
 

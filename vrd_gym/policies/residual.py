@@ -22,6 +22,11 @@ parameter of the law that the landing draws and the lander does not measure) is 
 ``x = scale * clip(u, -1, 1)`` before each of its steps and then acts itself; ``u = 0`` is again
 the law. The correction then has ``correction_dim`` components.
 
+A ``deadband`` (>= 0, in the correction's own units: ``scale * u``) sets every component of the
+correction whose magnitude is at most ``deadband`` to zero: where the correction is small (the
+agent's estimate of a parameter close to the law's own) the policy is the law exactly, so it
+cannot lose to the law there by the correction's noise; larger corrections pass unchanged.
+
 The same arithmetic (:func:`residual_action`, :func:`parameter_correction`) runs in three
 places, so that what was trained is what is evaluated:
 
@@ -57,6 +62,7 @@ __all__ = [
     "MODES",
     "ResidualPolicy",
     "ResidualWrapper",
+    "check_deadband",
     "correction_observation",
     "make_base",
     "parameter_correction",
@@ -84,16 +90,32 @@ def residual_scale(scale: float | Sequence[float] | np.ndarray, act_dim: int) ->
     return s
 
 
+def check_deadband(deadband: float) -> float:
+    """``deadband`` as a float, finite and >= 0; ValueError otherwise."""
+    d = float(deadband)
+    if not np.isfinite(d) or d < 0.0:
+        raise ValueError(f"deadband = {deadband!r} must be a finite number >= 0")
+    return d
+
+
+def _deadzone(c: np.ndarray, deadband: float) -> np.ndarray:
+    return np.where(np.abs(c) <= deadband, 0.0, c) if deadband > 0.0 else c
+
+
 def residual_action(base_action: ArrayLike, correction: ArrayLike,
-                    scale: np.ndarray) -> np.ndarray:
-    """``clip(base_action + scale * clip(correction, -1, 1), -1, 1)`` (float64, batch or one)."""
-    u = np.clip(np.asarray(correction, dtype=np.float64), -1.0, 1.0)
-    return np.clip(np.asarray(base_action, dtype=np.float64) + scale * u, -1.0, 1.0)
+                    scale: np.ndarray, deadband: float = 0.0) -> np.ndarray:
+    """``clip(base_action + c, -1, 1)`` with ``c = scale * clip(correction, -1, 1)`` and the
+    components of ``c`` no larger than ``deadband`` set to 0 (float64, batch or one)."""
+    c = scale * np.clip(np.asarray(correction, dtype=np.float64), -1.0, 1.0)
+    return np.clip(np.asarray(base_action, dtype=np.float64) + _deadzone(c, deadband), -1.0, 1.0)
 
 
-def parameter_correction(correction: ArrayLike, scale: np.ndarray) -> np.ndarray:
-    """``scale * clip(correction, -1, 1)``: what a law's ``correct`` is told (float64)."""
-    return scale * np.clip(np.asarray(correction, dtype=np.float64), -1.0, 1.0)
+def parameter_correction(correction: ArrayLike, scale: np.ndarray,
+                         deadband: float = 0.0) -> np.ndarray:
+    """``scale * clip(correction, -1, 1)``, components no larger than ``deadband`` set to 0:
+    what a law's ``correct`` is told (float64)."""
+    c = scale * np.clip(np.asarray(correction, dtype=np.float64), -1.0, 1.0)
+    return _deadzone(c, deadband)
 
 
 def correction_dim(base: Policy, mode: str) -> int | None:
@@ -153,6 +175,7 @@ class ResidualPolicy(Policy):
             (``mode="action"`` only).
         mode: ``"action"`` (the correction is added to the law's action) or ``"parameter"``
             (it corrects the law's parameters, ``base.correct``).
+        deadband: corrections no larger than this are dropped (see the module docstring).
         name, description: for reports (default: the correction's).
 
     ``env_overrides`` are the base's and the correction's together (ValueError where they
@@ -162,8 +185,8 @@ class ResidualPolicy(Policy):
     kind = "agent"
 
     def __init__(self, base: Policy, correction: Policy, scale: float | Sequence[float], *,
-                 observe_base: bool = False, mode: str = "action", name: str | None = None,
-                 description: str | None = None):
+                 observe_base: bool = False, mode: str = "action", deadband: float = 0.0,
+                 name: str | None = None, description: str | None = None):
         if not isinstance(base, Policy) or not isinstance(correction, Policy):
             raise ValueError("base and correction must be vrd_gym.policies.Policy instances")
         self.mode = mode
@@ -175,6 +198,7 @@ class ResidualPolicy(Policy):
         self.correction = correction
         self.scale = residual_scale(scale, self.dim or max(int(np.size(scale)), 1))
         self.observe_base = bool(observe_base)
+        self.deadband = check_deadband(deadband)
         self._env_overrides = _merged_overrides(base, correction)
         self.name = name if name is not None else correction.name
         self.description = description if description is not None else (
@@ -191,7 +215,8 @@ class ResidualPolicy(Policy):
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.mode == "parameter":
             u = np.asarray(self.correction.act(obs), dtype=np.float64)
-            self.base.correct(parameter_correction(u.reshape(-1, self.dim), self.scale))
+            self.base.correct(parameter_correction(u.reshape(-1, self.dim), self.scale,
+                                                   self.deadband))
             return np.asarray(self.base.act(obs), dtype=np.float64)
         a_base = np.asarray(self.base.act(obs), dtype=np.float64)
         if self.scale.size not in (1, a_base.shape[-1]):
@@ -199,7 +224,7 @@ class ResidualPolicy(Policy):
                              f"{a_base.shape[-1]} components")
         seen = correction_observation(obs, a_base) if self.observe_base else obs
         u = self.correction.act(seen)
-        return residual_action(a_base, u, self.scale)
+        return residual_action(a_base, u, self.scale, self.deadband)
 
 
 def _base_space(space: spaces.Box, act_dim: int) -> spaces.Box:
@@ -244,14 +269,15 @@ class ResidualWrapper(gym.Wrapper):
         env: the environment (its ``unwrapped.config`` is checked against the base's needs).
         base: the law, a :class:`Policy` or an entry point ``"module:attr"``
             (:data:`DEFAULT_BASE`); ``base_kwargs`` its arguments.
-        scale, observe_base: see :class:`ResidualPolicy`.
+        scale, observe_base, mode, deadband: see :class:`ResidualPolicy`.
     """
 
     def __init__(self, env: gym.Env, base: Policy | str = DEFAULT_BASE,
                  base_kwargs: Mapping[str, Any] | None = None,
                  scale: float | Sequence[float] = 1.0, observe_base: bool = False,
-                 mode: str = "action"):
+                 mode: str = "action", deadband: float = 0.0):
         super().__init__(env)
+        self.deadband = check_deadband(deadband)
         self.base = make_base(base, base_kwargs)
         _check_config(self.base, getattr(env.unwrapped, "config", None))
         act_dim = int(np.prod(env.action_space.shape))
@@ -283,10 +309,10 @@ class ResidualWrapper(gym.Wrapper):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.mode == "parameter":
             u = np.asarray(action, dtype=np.float64).reshape(1, -1)
-            self.base.correct(parameter_correction(u, self.scale))
+            self.base.correct(parameter_correction(u, self.scale, self.deadband))
             a = np.asarray(self.base.act(self._obs[None]), dtype=np.float64)[0]
         else:
-            a = residual_action(self.base_action, action, self.scale)
+            a = residual_action(self.base_action, action, self.scale, self.deadband)
         obs, rew, term, trunc, info = self.env.step(a)
         return self._seen(obs), rew, term, trunc, info
 
@@ -301,7 +327,7 @@ def _vec_wrapper_class() -> type:
         :func:`residual_vec_env`)."""
 
         def __init__(self, venv: Any, base: Policy, scale: np.ndarray, observe_base: bool,
-                     dim: int | None):
+                     dim: int | None, deadband: float = 0.0):
             act_dim = int(np.prod(venv.action_space.shape))
             space = _base_space(venv.observation_space, act_dim) if observe_base else None
             actions = None if dim is None else spaces.Box(-1.0, 1.0, (dim,), np.float32)
@@ -310,6 +336,7 @@ def _vec_wrapper_class() -> type:
             self.scale = scale
             self.observe_base = observe_base
             self.dim = dim
+            self.deadband = deadband
             self.base_action = np.zeros((self.num_envs, act_dim))
             self._u: np.ndarray | None = None
             self._obs: np.ndarray | None = None
@@ -333,11 +360,12 @@ def _vec_wrapper_class() -> type:
         def step_wait(self) -> Any:
             if self.dim is not None:
                 u = np.asarray(self._u, dtype=np.float64).reshape(self.num_envs, self.dim)
-                self.base.correct(parameter_correction(u, self.scale))
+                self.base.correct(parameter_correction(u, self.scale, self.deadband))
                 self.base_action = np.asarray(self.base.act(self._obs), dtype=np.float64)
                 self.venv.step_async(self.base_action)
             else:
-                self.venv.step_async(residual_action(self.base_action, self._u, self.scale))
+                self.venv.step_async(residual_action(self.base_action, self._u, self.scale,
+                                                     self.deadband))
             applied = self.base_action
             obs, rew, dones, infos = self.venv.step_wait()
             if dones.any():
@@ -357,12 +385,12 @@ def _vec_wrapper_class() -> type:
 def residual_vec_env(venv: Any, base: Policy | str = DEFAULT_BASE, *,
                      base_kwargs: Mapping[str, Any] | None = None,
                      scale: float | Sequence[float] = 1.0, observe_base: bool = False,
-                     mode: str = "action") -> Any:
+                     mode: str = "action", deadband: float = 0.0) -> Any:
     """``venv`` (a stable-baselines3 ``VecEnv`` of the lander, e.g. from
     :func:`vrd_gym.sb3.make_vec_env`, same-step autoreset) commanded through a residual: the
     agent's actions are the corrections ``u``; one base law (``base``: a :class:`Policy` or an
     entry point, ``base_kwargs`` its arguments) runs every sub-environment, each row restarted
-    when its episode ends. ``scale``, ``observe_base`` and ``mode``: see
+    when its episode ends. ``scale``, ``observe_base``, ``mode`` and ``deadband``: see
     :class:`ResidualPolicy` (with ``mode="parameter"`` the agent's action space has the law's
     ``correction_dim`` components). The law's last action is ``.base_action``."""
     policy = make_base(base, base_kwargs)
@@ -373,4 +401,4 @@ def residual_vec_env(venv: Any, base: Policy | str = DEFAULT_BASE, *,
         raise ValueError("observe_base needs mode='action'")
     act_dim = int(np.prod(venv.action_space.shape))
     return _vec_wrapper_class()(venv, policy, residual_scale(scale, dim or act_dim),
-                                bool(observe_base), dim)
+                                bool(observe_base), dim, check_deadband(deadband))
