@@ -19,7 +19,7 @@ from typing import Any
 
 from vrd_gym.benchmark.backend import Backend, LocalBackend
 from vrd_gym.params import LanderParams
-from vrd_gym.simulation import DEFAULT_SIM_DT, simulate_batch
+from vrd_gym.simulation import DEFAULT_SIM_DT, resolving_sim_dt, simulate_batch
 
 from .. import paper_values as PV
 from . import style
@@ -264,29 +264,36 @@ class Context:
     # -- simulations ------------------------------------------------------------------------
     def metrics(self, params: Sequence[LanderParams], duration_s: float,
                 advance: Callable[..., None] | None = None, *, fan_out: bool = False) -> list:
-        """simulate_batch in chunks (one compiled call per chunk). With ``fan_out`` the chunks
-        are :attr:`task_landings` drops, each a task of the run's backend (the same results,
-        whichever runs them)."""
+        """simulate_batch in chunks (one compiled call per chunk), each lander at the settings'
+        step or the finer one its stiffest vibration needs (``resolving_sim_dt``). With
+        ``fan_out`` the chunks are :attr:`task_landings` drops, each a task of the run's
+        backend (the same results, whichever runs them)."""
+        out: list = [None] * len(params)
+        steps: dict[float, list[int]] = {}
+        for i, p in enumerate(params):
+            steps.setdefault(resolving_sim_dt(p, self.settings.sim_dt), []).append(i)
+        k = self.task_landings if fan_out else self.settings.chunk
+        chunks = [(dt, group[j:j + k]) for dt, group in steps.items()
+                  for j in range(0, len(group), k)]
         if fan_out:
-            k = self.task_landings
-            tasks = [(list(params[i:i + k]), self.settings.sim_dt, duration_s)
-                     for i in range(0, len(params), k)]
-            sizes = [len(t[0]) for t in tasks]
+            tasks = [([params[i] for i in part], dt, duration_s) for dt, part in chunks]
             shown = [0]
 
             def progress(done: int, total: int) -> None:
                 if advance is not None:
-                    n = sum(sizes[:done])  # about: a task's size, the order they finish in
-                    advance(n - shown[0])
+                    n = sum(len(part) for _dt, part in chunks[:done])  # about: tasks finish
+                    advance(n - shown[0])  # in any order
                     shown[0] = n
 
             parts = self.backend.map(simulate_task, tasks, progress=progress)
-            return [m for part in parts for m in part]
-        out: list = []
-        chunk = self.settings.chunk
-        for i in range(0, len(params), chunk):
-            part = list(params[i:i + chunk])
-            out += simulate_batch(part, sim_dt=self.settings.sim_dt, duration_s=duration_s)
+            for (_dt, part), metrics in zip(chunks, parts, strict=True):
+                for i, m in zip(part, metrics, strict=True):
+                    out[i] = m
+            return out
+        for dt, part in chunks:
+            for i, m in zip(part, simulate_batch([params[i] for i in part], sim_dt=dt,
+                                                 duration_s=duration_s), strict=True):
+                out[i] = m
             if advance is not None:
                 advance(len(part))
         return out
@@ -294,4 +301,5 @@ class Context:
     def one(self, p: LanderParams, duration_s: float | None = None):
         """One drop's metrics (``duration_s`` defaults to the fits' window)."""
         d = self.settings.fit_duration_s if duration_s is None else duration_s
-        return simulate_batch([p], sim_dt=self.settings.sim_dt, duration_s=d)[0]
+        return simulate_batch([p], sim_dt=resolving_sim_dt(p, self.settings.sim_dt),
+                              duration_s=d)[0]

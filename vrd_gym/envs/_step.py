@@ -46,6 +46,7 @@ __all__ = [
     "OBS_BOUND",
     "EnvRow",
     "episode_infos",
+    "friction_locked",
     "penalty",
     "reset_obs",
     "step_batch",
@@ -99,6 +100,11 @@ class EnvRow(Layout):
     VY0 = auto()  # chassis velocity at the start of the step [m/s] (for the accelerometer)
     DAMPING = auto()  # hinge damping of this step, passive + commanded [N m s/rad] (the kernel's)
     ACTIVE = auto()  # 1 if the lander takes this step (not skipped, action finite)
+    LAG_MEAN = auto()  # the damper's lag: its mean over a step, (tau/ctrl_dt)(1 - e^(-ctrl_dt/tau)); 0: none
+    LAG_DECAY = auto()  # e^(-ctrl_dt/tau); 0: no lag
+    C_STATE = auto()  # the lagged commanded damping now [N m s/rad]
+    DELAY_STEPS = auto()  # steps the ratchet command must be held before the pawl engages
+    HOLD = auto()  # consecutive steps the ratchet has been commanded
     XPARAM = auto()  # first of N_PARAM_OBS normalised episode parameters (observe_params)
 
 
@@ -213,7 +219,16 @@ def _lander_action(f, i, a0, a1):
     else:
         u = _clip(a0, -1.0, 1.0)
         c_cmd = cmin + 0.5 * (u + 1.0) * (f[i, EnvRow.CMAX] - cmin)
-    engaged = mode != 1 and a1 > 0.0
+    # the actuators as they are (EnvConfig's damper_time_constant and ratchet_delay; with both
+    # 0, the defaults, c_cmd + (x - c_cmd) * 0 is c_cmd to the bit and the pawl follows the
+    # command): the damper's first-order lag, its state advanced exactly over the step and its
+    # mean over the step held; the pawl engaged once commanded DELAY_STEPS steps
+    x = f[i, EnvRow.C_STATE]
+    f[i, EnvRow.C_STATE] = c_cmd + (x - c_cmd) * f[i, EnvRow.LAG_DECAY]
+    c_cmd = c_cmd + (x - c_cmd) * f[i, EnvRow.LAG_MEAN]
+    commanded = mode != 1 and a1 > 0.0
+    f[i, EnvRow.HOLD] = f[i, EnvRow.HOLD] + 1.0 if commanded else 0.0
+    engaged = commanded and f[i, EnvRow.HOLD] > f[i, EnvRow.DELAY_STEPS]
     f[i, EnvRow.C_NOW] = c_cmd
     f[i, EnvRow.RATCHET_NOW] = 1.0 if engaged else 0.0
     f[i, EnvRow.DAMPING] = f[i, EnvRow.CPASSIVE] + c_cmd
@@ -349,13 +364,24 @@ def reset_obs(state, acc, f, index, obs):
                f, index)
 
 
+@nb.njit(**INLINE)
+def friction_locked(mu, peak_fn, s, th0, m0, phi_max, phi_end, fraction):
+    """The landing was locked by friction: the ground has friction (``mu``), the foot's peak
+    load ``peak_fn`` [N] turned the leg (of length ``s`` [m], rest angle ``th0`` [rad]) harder
+    than the spring's preload ``m0`` [N m], and the leg still turned less than ``fraction`` of
+    its full-stroke angle ``phi_end`` [rad] (``max deflection`` ``phi_max``)."""
+    return (mu > 0.0) & (peak_fn * s * math.cos(th0) > m0) & (phi_max < fraction * phi_end)
+
+
 @_cached
 def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, constants, energy0,
-                  float_cols, bool_cols, floats, flags):
+                  float_cols, bool_cols, never, lock_fraction, floats, flags):
     """The episode infos of the landers ``ended``: column ``i`` of ``floats`` gets lander
     ``i``'s float metrics (``float_cols`` of DropMetrics, then rebound over stroke and the
-    episode's return), of ``flags`` its flags (``bool_cols``, then settled and success).
-    The same arithmetic as ``EnvConfig.episode_info`` of one lander."""
+    episode's return; a metric DropMetrics leaves NaN, undefined in the episode, is ``never``),
+    of ``flags`` its flags (``bool_cols``, then settled, success and friction-locked, see
+    :func:`friction_locked` with ``lock_fraction``). The single environment's info is this
+    function's too (``EnvConfig.episode_info``), so the two are the same numbers."""
     m = np.empty(M.N_METRICS)
     n_float = float_cols.size
     n_bool = bool_cols.size
@@ -366,7 +392,8 @@ def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, con
         M.metrics_row(acc[i], state0[i, State.Y], constants[i], energy0[i],
                       kinetic + potential + elastic, m)
         for c in range(n_float):
-            floats[c, i] = m[float_cols[c]]
+            x = m[float_cols[c]]
+            floats[c, i] = x if x == x else never
         for c in range(n_bool):
             flags[c, i] = m[bool_cols[c]] != 0.0
         bottomed = m[M.Metric.bottomed_out] != 0.0
@@ -381,6 +408,9 @@ def episode_infos(ended, state, acc, params, tables, damping, dt, f, state0, con
         )
         flags[n_bool, i] = f[i, EnvRow.SETTLED] != 0.0
         flags[n_bool + 1, i] = not (bottomed or crashed)
+        flags[n_bool + 2, i] = friction_locked(
+            params[i, K.Par.MU], m[M.Metric.peak_ground_force], f[i, EnvRow.S], f[i, EnvRow.TH0],
+            params[i, K.Par.M0], m[M.Metric.max_deflection], f[i, EnvRow.PHI_END], lock_fraction)
 
 
 def step_batch(
