@@ -19,6 +19,11 @@ The interquartile mean (:func:`iqm`, :func:`iqm_interval`) summarises independen
 seeds of a training sweep): the mean of the middle half of the values (``scipy.stats.
 trim_mean`` cutting a quarter at each end), robust to one lucky or failed seed, with a
 bootstrap interval over the runs.
+
+:func:`iqm_of_runs` is the same IQM over the runs of each run's mean on the same landings (minus
+a reference's, paired), with its bootstrap interval over the landings instead (every run and the
+reference on the same landings): the landings' sampling spread of the IQM, for a handful of runs
+too few to resample themselves.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ __all__ = [
     "episode_records",
     "iqm",
     "iqm_interval",
+    "iqm_of_runs",
     "normalised_score",
     "paired_difference",
     "planar_episode_records",
@@ -251,6 +257,34 @@ def iqm_interval(values: Sequence[float] | np.ndarray,
     x = np.asarray(values, dtype=np.float64)
     value = iqm(x)
     lo, hi = _interval((x,), lambda s, axis: sps.trim_mean(s, 0.25, axis=axis), value, seed)
+    return value, lo, hi
+
+
+def iqm_of_runs(runs: Sequence[Sequence[float] | np.ndarray],
+                reference: Sequence[float] | np.ndarray | None = None,
+                seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
+    """The IQM over runs of each run's mean return on the same landings (``runs[k][i]``: run
+    ``k`` on landing ``i``), minus the ``reference``'s mean on them if given (a paired
+    difference), with the paired bootstrap 95 % interval over the landings:
+    ``(value, ci_low, ci_high)``."""
+    cols = [np.asarray(r, dtype=np.float64) for r in runs]
+    if not cols:
+        raise ValueError("iqm_of_runs needs at least one run")
+    if reference is not None:
+        ref = np.asarray(reference, dtype=np.float64)
+        cols = [c - ref if c.shape == ref.shape else c for c in cols]
+        if any(c.shape != ref.shape for c in cols):
+            raise ValueError("every run and the reference must be on the same landings")
+    n = cols[0].size
+    if n == 0 or any(c.shape != (n,) for c in cols):
+        raise ValueError("every run must be a vector of returns on the same landings; got "
+                         f"shapes {[c.shape for c in cols]}")
+
+    def statistic(*xs: np.ndarray, axis: int = -1) -> np.ndarray:
+        return sps.trim_mean(np.stack([x.mean(axis=axis) for x in xs]), 0.25, axis=0)
+
+    value = float(statistic(*cols))
+    lo, hi = _interval(tuple(cols), statistic, value, seed)
     return value, lo, hi
 
 
