@@ -543,7 +543,7 @@ def plot_learning_curve(rows: Sequence[dict[str, float]], path: Path, title: str
         ("rebound_height_mean", "rebound height [m]", None),
         ("bottom_out_rate", "bottom-out rate", None),
     ]
-    for ax, (key, label, extra) in zip(axes.flat, panels):
+    for ax, (key, label, extra) in zip(axes.flat, panels, strict=True):
         ax.plot(x, [float(r[key]) for r in rows], marker="o", ms=3,
                 label="evaluation (deterministic, 100 fixed landings)")
         if extra:

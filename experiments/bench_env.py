@@ -181,12 +181,13 @@ def vector_rows(n: int, repeats: int, steady_warmup: int) -> dict:
             vector_timed(ENV_ID, n, calls, warmup, sim_dt=TEN_SUBSTEPS_SIM_DT, parallel=parallel)
             for parallel in STEPPING.values()
         ]
-        speeds = [t.steps_per_s(sec) for t, sec in zip(timed, interleaved_best(timed, repeats))]
+        speeds = [t.steps_per_s(sec)
+                  for t, sec in zip(timed, interleaved_best(timed, repeats), strict=True)]
         for t in timed:
             t.env.close()
         cart = speeds[0]
         row[f"{label}cartpole_steps_per_s"] = cart
-        for name, speed in zip(STEPPING, speeds[1:]):
+        for name, speed in zip(STEPPING, speeds[1:], strict=True):
             row[f"{label}vrd_{_COLUMN[name]}_steps_per_s"] = speed
             row[f"{label}ratio_{_COLUMN[name]}"] = speed / cart
         row[f"{label}ratio_best"] = max(speeds[1:]) / cart
@@ -207,7 +208,7 @@ def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 25
               single_timed(ENV_ID, steps, sim_dt=TEN_SUBSTEPS_SIM_DT),
               single_timed(ENV_ID, steps)]
     cart, ten, default = (t.steps_per_s(sec) for t, sec in
-                          zip(single, interleaved_best(single, repeats)))
+                          zip(single, interleaved_best(single, repeats), strict=True))
     out["single"] = {
         "cartpole_steps_per_s": cart,
         "cartpole_episodes": single[0].episodes,

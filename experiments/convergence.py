@@ -30,7 +30,7 @@ def study(drop_height_m: float = 0.5, steps=STEPS) -> list[dict]:
             params = LanderParams(spring_model=spring, damped=damped, drop_height_m=drop_height_m)
             ref = reference_drop(params).metrics
             runs = [simulate_drop(params, sim_dt=dt, record_every=None).metrics for dt in steps]
-            for k, (dt, m) in enumerate(zip(steps, runs)):
+            for k, (dt, m) in enumerate(zip(steps, runs, strict=True)):
                 half = runs[k + 1] if k + 1 < len(runs) else None
                 rows.append({
                     "spring": spring,

@@ -35,10 +35,12 @@ REFERENCE_SAMPLE_S = 5e-6  # every step of the list lands on this grid
 TOUCHDOWNS = (
     ("flat", {}, {}),
     ("slope+10 vx+0.5 pitch+3 mu0.3", dict(slope_deg=10.0, touchdown_horizontal_velocity_m_s=0.5,
-                                           touchdown_pitch_deg=3.0, touchdown_pitch_rate_deg_s=10.0),
+                                           touchdown_pitch_deg=3.0,
+                                           touchdown_pitch_rate_deg_s=10.0),
      dict(ground_friction=0.3)),
     ("slope-10 vx-0.5 pitch-3 mu0.3", dict(slope_deg=-10.0, touchdown_horizontal_velocity_m_s=-0.5,
-                                           touchdown_pitch_deg=-3.0, touchdown_pitch_rate_deg_s=10.0),
+                                           touchdown_pitch_deg=-3.0,
+                                           touchdown_pitch_rate_deg_s=10.0),
      dict(ground_friction=0.3)),
     ("slope-5 vx+0.3 mu0", dict(slope_deg=-5.0, touchdown_horizontal_velocity_m_s=0.3), {}),
 )
@@ -64,7 +66,7 @@ def study(duration_s: float = 0.25, steps=STEPS, springs=SPRING_MODELS,
             ref = reference_landing(params, duration_s=duration_s, sample_dt=REFERENCE_SAMPLE_S)
             runs = [simulate_planar_landing(params, sim_dt=dt, duration_s=duration_s,
                                             record_every=1) for dt in steps]
-            for k, (dt, run) in enumerate(zip(steps, runs)):
+            for k, (dt, run) in enumerate(zip(steps, runs, strict=True)):
                 m = run.metrics
                 half = runs[k + 1].metrics if k + 1 < len(runs) else None
                 pos, ang = _traj_diff(run, ref)

@@ -136,6 +136,7 @@ def lander_mjcf(params: PlanarLanderParams, timestep: float) -> str:
     corners = "".join(f"""
       <site name="corner{k}" pos="{u!r} 0 {w!r}"/>"""
                       for k, (u, w) in enumerate(((rc, zb), (-rc, zb), (rc, zt), (-rc, zt))))
+    legs_xml = "".join(legs)
     return f"""
 <mujoco model="vrd-three-legged-lander">
   <compiler angle="radian" inertiafromgeom="false"/>
@@ -145,7 +146,8 @@ def lander_mjcf(params: PlanarLanderParams, timestep: float) -> str:
   <worldbody>
     <body name="chassis" pos="0 0 1">
       <freejoint name="free"/>
-      <inertial pos="0 0 {h!r}" mass="{mc!r}" diaginertia="{ic!r} {ic!r} {iyaw!r}"/>{corners}{''.join(legs)}
+      <inertial pos="0 0 {h!r}" mass="{mc!r}" diaginertia="{ic!r} {ic!r} {iyaw!r}"/>
+      {corners}{legs_xml}
     </body>
   </worldbody>
 </mujoco>
@@ -214,7 +216,7 @@ class MujocoPlanarLander:
         d.qpos[3:7] = (math.cos(psi / 2), 0.0, -math.sin(psi / 2), 0.0)  # about -Y
         d.qvel[0:3] = (st[PK.STATE.VX], 0.0, st[PK.STATE.VY])
         d.qvel[3:6] = (0.0, -st[PK.STATE.VPITCH], 0.0)  # body frame (its Y is the world's)
-        for k, (qa, da) in enumerate(zip(self.hinge_qpos, self.hinge_dof)):
+        for k, (qa, da) in enumerate(zip(self.hinge_qpos, self.hinge_dof, strict=True)):
             which = PK.STATE.PHI1 if k == 0 else PK.STATE.PHI23
             d.qpos[qa] = st[which]
             d.qvel[da] = st[which + 5]
@@ -454,7 +456,7 @@ class MujocoPlanarLander:
                 vn_mid = float(c["jn"] @ mid)
                 w["ground"] += (c["cg"] * float(c["jn"] @ v1) * vn_mid * dt if c["fk"] > 0.0
                                 else c["f_free"] * vn_mid * dt)
-        for c, fr in zip(contacts, friction):
+        for c, fr in zip(contacts, friction, strict=True):
             w["friction"] += -(fr[0] * float(c["jt"] @ mid) + fr[1] * float(c["js"] @ mid)) * dt
         for c in corners:
             if c["dist"] < 0.0:
@@ -682,7 +684,8 @@ class Case:
 
     def params(self) -> PlanarLanderParams:
         return PlanarLanderParams(
-            slope_deg=self.slope_deg, touchdown_horizontal_velocity_m_s=self.horizontal_velocity_m_s,
+            slope_deg=self.slope_deg,
+            touchdown_horizontal_velocity_m_s=self.horizontal_velocity_m_s,
             touchdown_pitch_deg=self.pitch_deg, touchdown_pitch_rate_deg_s=self.pitch_rate_deg_s,
             soil_model=self.soil).with_leg(spring_model=self.spring, ground_friction=self.friction,
                                            drop_height_m=self.drop_height_m)

@@ -88,7 +88,7 @@ def table5_share(episodes: int) -> dict[str, object]:
     edges = np.round(np.arange(0.0, 0.61, 0.1), 2)
     out["bins"] = [{"friction": f"{lo:.1f}-{hi:.1f}", "landings": int(sel.sum()),
                     "locked": int(first[sel].sum())}
-                   for lo, hi in zip(edges[:-1], edges[1:])
+                   for lo, hi in zip(edges[:-1], edges[1:], strict=True)
                    for sel in [(mu >= lo) & (mu < hi if hi < 0.6 else mu <= hi)]]
     out["lowest_locked_friction"] = float(mu[first].min()) if first.any() else math.nan
     out["highest_unlocked_friction"] = float(mu[~first].max()) if (~first).any() else math.nan

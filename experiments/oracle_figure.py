@@ -63,7 +63,8 @@ def landing(policy: Policy, params: LanderParams) -> dict[str, Any]:
     y'' over the step: positive while it slows the fall]; and the last step's ``info``."""
     # the landing's parameters are the domain's base: a policy's own leg (its spring) applies
     run = rollout(policy, EnvConfig(params=params), record=True, parallel=False)
-    assert run.histories is not None
+    if run.histories is None:  # record=True records them
+        raise RuntimeError("the rollout recorded no time histories")
     n = int(run.lengths[0])
     h = {key: v[1: n + 1, 0] for key, v in run.histories.items()}  # the rows after each step
     return {"t": h["t"], "damping": h["damping"], "ratchet": h["ratchet"], "decel": h["acc"],

@@ -111,13 +111,15 @@ class Grid:
 
     @staticmethod
     def regular(n_slope=17, n_velocity=17, n_pitch=17, max_slope=20.0, max_velocity=1.0,
-                max_pitch=10.0) -> "Grid":
+                max_pitch=10.0) -> Grid:
         return Grid(tuple(np.linspace(-max_slope, max_slope, n_slope).round(6)),
                     tuple(np.linspace(-max_velocity, max_velocity, n_velocity).round(6)),
                     tuple(np.linspace(-max_pitch, max_pitch, n_pitch).round(6)))
 
     def axis(self, chart: str) -> tuple[float, ...]:
-        return self.horizontal_velocities_m_s if chart == "horizontal_velocity" else self.pitches_deg
+        if chart == "horizontal_velocity":
+            return self.horizontal_velocities_m_s
+        return self.pitches_deg
 
     def spacing(self, values: Sequence[float]) -> float:
         return float(values[1] - values[0]) if len(values) > 1 else 0.0
@@ -198,7 +200,7 @@ def envelope(
     batch.check_finite()
     metrics = batch.metrics_array()
     rows = []
-    for (design, chart, i, k, a, v), m in zip(labels, metrics):
+    for (design, chart, i, k, a, v), m in zip(labels, metrics, strict=True):
         rows.append({
             "design": design.name, "chart": chart, "i_slope": i, "i_other": k,
             "slope_deg": a, chart: v,
@@ -384,7 +386,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{result.wall_s:.1f} s (0 s: cached); drop {args.drop_height:g} m, mu "
           f"{args.friction:g}, {args.soil} soil")
     for design, fractions in summary.items():
-        print(f"  {design:28s} safe: slope x velocity {100 * fractions['horizontal_velocity']:5.1f} %,"
+        print(f"  {design:28s} safe: "
+              f"slope x velocity {100 * fractions['horizontal_velocity']:5.1f} %,"
               f" slope x pitch {100 * fractions['pitch']:5.1f} %")
     print(f"written: {args.out / 'envelope.png'}, envelope_boundary.csv, envelope_landings.csv, "
           "envelope.json")

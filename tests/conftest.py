@@ -32,9 +32,9 @@ def ray_session():
     """One small local Ray for every test that needs one (2 CPUs, no dashboard, a small object
     store), shut down at the end of the session; skips without Ray."""
     pytest.importorskip("ray")
-    import ray
+    import ray  # noqa: PLC0415 (optional: after the skip above)
 
-    from vrd_gym.benchmark.backend import init_ray
+    from vrd_gym.benchmark.backend import init_ray  # noqa: PLC0415 (only where Ray is)
 
     here = Path(__file__).resolve().parent
     # the workers import the tests' own task functions and the repository's agents package

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from vrd_gym import ENV_ID, LanderParams, SPRING_MODELS, simulate_drop
+from vrd_gym import ENV_ID, SPRING_MODELS, LanderParams, simulate_drop
 from vrd_gym.benchmark import SUITE, evaluate
 from vrd_gym.policies import ConstantPolicy, PassiveBaseline, make_policy, policy_names
 

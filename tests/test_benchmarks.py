@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # the experiments package lives at the repository root
     sys.path.insert(0, str(ROOT))
 
-from experiments import bench_env, bench_physics  # noqa: E402
+from experiments import bench_env, bench_physics, bench_scale  # noqa: E402
 
 
 def positive(x) -> bool:
@@ -66,8 +66,6 @@ def test_bench_env_reports_both_vector_timings(capsys):
 @pytest.mark.slow
 @pytest.mark.optional
 def test_bench_scale_reports_both_wall_times_and_the_projection(ray_session):
-    from experiments import bench_scale
-
     res = bench_scale.run("nominal", episodes=1, overhead_tasks=10, train_decisions=0,
                           cores=100, policies="passive-vrd,constant-force")
     assert res["landings"] == 1 and res["identical"] is True

@@ -14,7 +14,6 @@ if str(ROOT) not in sys.path:  # the experiments package lives at the repository
     sys.path.insert(0, str(ROOT))
 
 from experiments import crossval_mujoco as cv  # noqa: E402
-
 from vrd_gym.params import LanderParams  # noqa: E402
 
 DURATION_S = 0.25  # touchdown, the stroke, the inversion and the liftoff of both drops

@@ -14,7 +14,6 @@ if str(ROOT) not in sys.path:  # the experiments package lives at the repository
     sys.path.insert(0, str(ROOT))
 
 from experiments import crossval_planar as cv  # noqa: E402
-
 from vrd_gym.params_planar import PlanarLanderParams  # noqa: E402
 
 

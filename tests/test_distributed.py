@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from experiments.reproduce import fig11, rollouts
+from experiments.reproduce.context import Context, Progress, Settings
 from vrd_gym.benchmark import SUITE, evaluate, oracle_suite
 from vrd_gym.benchmark.backend import BACKENDS, LocalBackend, RayBackend, make_backend
 from vrd_gym.cli import main
@@ -193,9 +195,6 @@ def test_oracle_suite_on_ray_is_the_local_one(ray_backend, tmp_path):
 @pytest.mark.optional
 @pytest.mark.slow
 def test_the_reproduction_maps_on_ray_are_the_local_ones(ray_backend, tmp_path):
-    from experiments.reproduce import fig11, rollouts
-    from experiments.reproduce.context import Context, Progress, Settings
-
     settings = Settings.coarse()
 
     def context(backend):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import doctest
 import math
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from gymnasium.utils.env_checker import check_env
 import vrd_gym
 from vrd_gym import ENV_ID, SPRING_MODELS, LanderParams
 from vrd_gym.envs import TABLE5_RANGES, VRDLanderEnv
+from vrd_gym.envs._config import DEFAULT_MAX_EPISODE_STEPS
 from vrd_gym.envs.render import display_available
 from vrd_gym.physics.metrics import DropMetrics
 
@@ -104,15 +106,11 @@ def test_gymnasium_check_env_warnings_as_errors(kwargs):
 
 
 def test_registered_limit_matches_the_env_default():
-    from vrd_gym.envs._config import DEFAULT_MAX_EPISODE_STEPS
-
     assert gym.spec(ENV_ID).max_episode_steps == DEFAULT_MAX_EPISODE_STEPS
     assert VRDLanderEnv().config.max_episode_steps == DEFAULT_MAX_EPISODE_STEPS
 
 
 def test_docstring_examples_run():
-    import doctest
-
     finder = doctest.DocTestFinder()
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
     for test in finder.find(VRDLanderEnv, "VRDLanderEnv", globs={}):

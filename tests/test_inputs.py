@@ -13,6 +13,7 @@ import os
 import re
 import shutil
 import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ import pytest
 import vrd_gym.simulation as simulation
 from vrd_gym.atomic import atomic_folder, atomic_write_text, check_writable_folder
 from vrd_gym.benchmark import SUITE, evaluate, write_report
+from vrd_gym.benchmark import report as report_module
 from vrd_gym.benchmark import runner as benchmark_runner
 from vrd_gym.cli import main
 from vrd_gym.envs import EnvConfig, VRDLanderEnv, VRDLanderVectorEnv, _config
@@ -391,8 +393,6 @@ def _model_folder(tmp_path: Path, name: str, content: bytes | None) -> Path:
 ])
 def test_evaluate_refuses_a_broken_model_file_in_one_line(capsys, tmp_path, content, what):
     if content is None:  # a zip file that is not a stable-baselines3 model
-        import zipfile
-
         d = _model_folder(tmp_path, "agent", None)
         with zipfile.ZipFile(d / "model.zip", "w") as zf:
             zf.writestr("readme.txt", "not a model")
@@ -449,8 +449,6 @@ def test_an_interrupted_report_leaves_no_half_written_folder(tmp_path, monkeypat
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
-
-    from vrd_gym.benchmark import report as report_module
 
     monkeypatch.setattr(report_module, "plot_drop_sweep", interrupted)  # after the CSV files
     with pytest.raises(KeyboardInterrupt):

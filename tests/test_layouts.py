@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from vrd_gym.envs import _step as S
 from vrd_gym.params import LanderParams
 from vrd_gym.physics import kernel as K
 from vrd_gym.physics import metrics as M
@@ -94,6 +95,4 @@ def test_the_block_carries_every_accumulator():
 
 def test_the_former_flat_names_still_resolve():
     assert K.A_T is Acc.T and K.P_MC is K.Par.MC and K.N_ACC == len(Acc)
-    from vrd_gym.envs import _step as S
-
     assert S.F_STATUS is S.EnvRow.STATUS and S.N_F == len(S.EnvRow) + S.N_PARAM_OBS - 1

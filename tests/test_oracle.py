@@ -145,7 +145,7 @@ def test_deterministic_with_the_seed() -> None:
     assert a.history == b.history and a.evaluations == b.evaluations
     np.testing.assert_array_equal(a.actions, b.actions)
     assert a.history[-1] > a.history[0]  # it improved on its bases
-    assert all(y >= x for x, y in zip(a.history, a.history[1:]))
+    assert all(y >= x for x, y in zip(a.history, a.history[1:], strict=False))
     c = oracle_schedule(p, None, dataclasses.replace(FAST, seed=7), cache=False)
     assert c.history != a.history
 

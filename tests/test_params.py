@@ -7,7 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vrd_gym.params import GRAVITY_PRESETS, LanderParams, resolve_gravity
+from vrd_gym.params import GRAVITY_PRESETS, LanderParams, ParamsCache, resolve_gravity
 from vrd_gym.physics.model import stiffest_vibration
 from vrd_gym.simulation import DEFAULT_SIM_DT, MAX_OMEGA_DT, simulate_drop
 
@@ -148,8 +148,6 @@ def test_property_outside_ranges_raise_naming_the_parameter(pair):
 
 
 def test_params_cache_is_keyed_on_the_object_and_bounded():
-    from vrd_gym.params import ParamsCache
-
     calls = []
     cache = ParamsCache(lambda p: calls.append(p) or p.drop_height_m, size=2)
     a, b, c = LanderParams(), LanderParams(), LanderParams(drop_height_m=0.5)

@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -104,8 +105,6 @@ def test_single_and_batched_paths_are_identical():
 
 
 def test_branch_free_atan_and_cos_sin_match_libm():
-    import numba
-
     @numba.njit
     def evaluate(x, out):
         for i in range(x.size):

@@ -1,4 +1,5 @@
-"""The hand-derived planar dynamics (planar_kernel) against sympy's derivation from 3D kinematics."""
+"""The hand-derived planar dynamics (planar_kernel) against sympy's derivation from 3D
+kinematics."""
 
 import math
 

@@ -1,4 +1,5 @@
-"""PlanarLanderParams: defaults, derived values, validation, and property tests of the planar core."""
+"""PlanarLanderParams: defaults, derived values, validation, and property tests of the planar
+core."""
 
 import math
 from dataclasses import fields

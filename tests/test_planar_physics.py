@@ -1,5 +1,6 @@
 """The planar kernel against its scipy reference, its energy ledger, the exact touchdown, and the
-mechanics with exact answers: free fall, rest and sliding on an incline, the static tipping limit."""
+mechanics with exact answers: free fall, rest and sliding on an incline, the static tipping
+limit."""
 
 import math
 

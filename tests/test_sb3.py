@@ -14,6 +14,8 @@ from vrd_gym import ENV_ID
 sb3 = pytest.importorskip("stable_baselines3")
 pytestmark = pytest.mark.optional
 
+import torch  # noqa: E402
+from stable_baselines3 import PPO, SAC  # noqa: E402
 from stable_baselines3.common.env_checker import check_env  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv  # noqa: E402
 
@@ -23,8 +25,6 @@ from vrd_gym.sb3 import make_vec_env  # noqa: E402
 
 @pytest.fixture(autouse=True)
 def _one_torch_thread():
-    import torch
-
     torch.set_num_threads(1)
 
 
@@ -42,7 +42,7 @@ def test_make_vec_env_is_a_vecenv_with_sb3_semantics():
     assert isinstance(venv, VecEnv) and venv.num_envs == 4
     obs = venv.reset()
     assert obs.shape == (4, 9) and obs.dtype == np.float32
-    for step in range(25):
+    for _ in range(25):
         obs, rew, dones, infos = venv.step(np.zeros((4, 2), np.float32))
         assert rew.shape == (4,) and dones.dtype == np.bool_ and len(infos) == 4
     assert dones.all()
@@ -78,7 +78,7 @@ def test_bitwise_identical_to_dummy_vec_env_of_single_envs():
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
         np.testing.assert_array_equal(d1, d2)
-        for a, b in zip(i1, i2):
+        for a, b in zip(i1, i2, strict=True):
             if "terminal_observation" in b:
                 np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])
                 assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
@@ -125,9 +125,6 @@ def test_get_attr_set_attr_env_method_and_env_is_wrapped_honour_indices():
 def test_ppo_and_sac_train_on_it(algo):
     """A short run of each algorithm on the adapter: it takes the steps asked for, updates the
     network from the landings' rewards, and acts within the action space afterwards."""
-    import torch  # noqa: PLC0415 - the module is skipped without stable-baselines3
-    from stable_baselines3 import PPO, SAC  # noqa: PLC0415
-
     if algo == "ppo":
         venv = make_vec_env(4, seed=0)
         model = PPO("MlpPolicy", venv, n_steps=64, batch_size=128, n_epochs=1, seed=0)
@@ -139,7 +136,8 @@ def test_ppo_and_sac_train_on_it(algo):
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(steps)
     assert model.num_timesteps >= steps
-    changed = [not torch.equal(a, b) for a, b in zip(before, model.policy.parameters())]
+    changed = [not torch.equal(a, b)
+               for a, b in zip(before, model.policy.parameters(), strict=True)]
     assert any(changed), "no network parameter moved"
     obs = venv.reset()
     actions, _ = model.predict(obs, deterministic=True)

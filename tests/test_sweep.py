@@ -21,7 +21,6 @@ sys.path.insert(0, str(ROOT))
 pytest.importorskip("stable_baselines3")
 
 from agents.sweep import SweepError, expand, load_sweep, parse_sweep  # noqa: E402
-
 from vrd_gym.cli import main  # noqa: E402
 
 #: A tiny budget for the example sweep (every option the test overrides).

@@ -93,7 +93,7 @@ def test_two_python_threads_stepping_at_once_get_their_own_numbers():
         w.start()
     for w in workers:
         w.join()
-    assert all(np.array_equal(g, w) for g, w in zip(got, want))
+    assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
 
 
 def _child_steps(env, conn):

@@ -12,8 +12,23 @@ import pytest
 import yaml
 
 from vrd_gym import ENV_ID
+from vrd_gym.benchmark import SUITE, evaluate
+from vrd_gym.cli import main
+from vrd_gym.policies import AgentPolicy, load_agent, rollout
 
 ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:  # the agents package lives at the repository root
+    sys.path.insert(0, str(ROOT))
+
+from agents.train import (  # noqa: E402
+    TrainConfig,
+    algorithm_class,
+    load_hyperparams,
+    parse_env_kwargs,
+    prepare,
+    train,
+)
+
 HYPERPARAMS = ROOT / "agents" / "hyperparams"
 
 
@@ -24,9 +39,6 @@ def test_the_yaml_files_are_in_rl_zoo3_format(algo):
     hp = data[ENV_ID]
     assert {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"} <= set(hp)
     assert hp["policy"] == "MlpPolicy" and hp["env_kwargs"]["domain"] == "table5"
-    sys.path.insert(0, str(ROOT))
-    from agents.train import load_hyperparams, prepare
-
     parts = prepare(load_hyperparams(HYPERPARAMS / f"{algo}.yml"))
     assert parts["normalize"] == {"norm_obs": True, "norm_reward": False,
                                   "gamma": hp["gamma"]}
@@ -35,9 +47,6 @@ def test_the_yaml_files_are_in_rl_zoo3_format(algo):
 
 
 def test_command_line_helpers():
-    sys.path.insert(0, str(ROOT))
-    from agents.train import parse_env_kwargs, prepare
-
     assert parse_env_kwargs(["domain:table5", "drop_height:(0.2, 0.8)", "c_max:0.3"]) == {
         "domain": "table5", "drop_height": (0.2, 0.8), "c_max": 0.3}
     with pytest.raises(ValueError, match="key:value"):
@@ -51,12 +60,11 @@ def test_command_line_helpers():
 
 
 sb3 = pytest.importorskip("stable_baselines3")
+import torch  # noqa: E402 (with stable-baselines3)
 
 
 @pytest.fixture(autouse=True)
 def _one_torch_thread():
-    import torch
-
     torch.set_num_threads(1)
 
 
@@ -78,13 +86,6 @@ def _small_config(tmp_path: Path, algo: str) -> Path:
 @pytest.mark.optional
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_train_save_load_evaluate(tmp_path, algo, capsys):
-    sys.path.insert(0, str(ROOT))
-    from agents.train import TrainConfig, train
-
-    from vrd_gym.benchmark import SUITE, evaluate
-    from vrd_gym.cli import main
-    from vrd_gym.policies import load_agent
-
     result = train(TrainConfig(algo, hyperparams_file=_small_config(tmp_path, algo),
                                timesteps=2048, seed=1, out=tmp_path / "final",
                                log_dir=tmp_path / "runs", eval_freq=1024, eval_episodes=4,
@@ -116,9 +117,6 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
 
 
 def test_algorithms_by_name():
-    sys.path.insert(0, str(ROOT))
-    from agents.train import TrainConfig, algorithm_class
-
     assert algorithm_class("PPO").__name__ == "PPO"
     assert algorithm_class("sac").__name__ == "SAC"
     pytest.importorskip("sb3_contrib")
@@ -140,9 +138,6 @@ def test_a_run_checkpoints_and_resumes(tmp_path):
     """The periodic evaluation hands out a checkpoint; a run resumed from it goes on to the
     same budget with its evaluations so far (and a sb3-contrib algorithm trains too)."""
     pytest.importorskip("sb3_contrib")
-    sys.path.insert(0, str(ROOT))
-    from agents.train import TrainConfig, train
-
     hp = yaml.safe_load((HYPERPARAMS / "sac.yml").read_text())[ENV_ID]
     hp.update(n_envs=2, learning_starts=64, buffer_size=2000, batch_size=32)
     config = TrainConfig("tqc", hyperparams=hp, timesteps=256, seed=2, eval_freq=128,
@@ -165,7 +160,6 @@ def test_a_run_checkpoints_and_resumes(tmp_path):
     np.testing.assert_equal(again.evaluations[:2], first.evaluations[:2])  # from the checkpoint
     assert again.info["timesteps"] == 256 and again.info["resumed"] is True
     assert json.loads((tmp_path / "second" / "run.json").read_text())["algo"] == "tqc"
-    from vrd_gym.policies import load_agent, rollout
 
     agent = load_agent(tmp_path / "second")  # an sb3-contrib model loads as any other
     assert type(agent.model).__name__ == "TQC" and agent.name == "second"
@@ -175,8 +169,6 @@ def test_a_run_checkpoints_and_resumes(tmp_path):
 
 @pytest.mark.optional
 def test_the_agent_holds_its_action_between_decisions(tmp_path):
-    from vrd_gym.policies import AgentPolicy
-
     class Counter:
         calls = 0
 

@@ -7,6 +7,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_match import check_environments_match
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import vrd_gym  # noqa: F401 - registers the environment
@@ -19,7 +20,7 @@ def same(a, b) -> bool:
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     if isinstance(a, np.ndarray) and a.dtype == object:
-        return a.shape == b.shape and all(same(x, y) for x, y in zip(a.flat, b.flat))
+        return a.shape == b.shape and all(same(x, y) for x, y in zip(a.flat, b.flat, strict=True))
     a, b = np.asarray(a), np.asarray(b)
     if a.dtype.kind == "f" or b.dtype.kind == "f":
         return a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
@@ -56,7 +57,7 @@ def test_bitwise_identical_to_single_environments(parallel, mode):
         actions = rng.uniform(-1.1, 1.1, (n, 2)).astype(np.float32)
         out_a = native.step(actions)
         out_b = sync.step(actions)
-        for x, y in zip(out_a, out_b):
+        for x, y in zip(out_a, out_b, strict=True):
             assert same(x, y), f"step {step}"
         done = out_a[2] | out_a[3]
         endings += int(np.sum(done))
@@ -71,7 +72,6 @@ def test_bitwise_identical_to_single_environments(parallel, mode):
 
 def test_equivalence_checked_by_gymnasium_env_match():
     """gymnasium.utils.env_match on sub-environment 0 (a NaN-free configuration)."""
-    from gymnasium.utils.env_match import check_environments_match
 
     class First(gym.Env):
         """Sub-environment 0 of a one-lander vector environment, seen as a single one."""
@@ -253,7 +253,7 @@ def test_call_get_attr_and_set_attr_as_sync_vector_env():
     assert same(native.get_attr("state"), sync.get_attr("state"))
     infos = native.call("episode_info")
     assert type(infos) is tuple and len(infos) == n
-    assert all(same(a, b) for a, b in zip(infos, sync.call("episode_info")))
+    assert all(same(a, b) for a, b in zip(infos, sync.call("episode_info"), strict=True))
     draws = [rng.bit_generator.state for rng in native.get_attr("np_random")]
     assert draws == [rng.bit_generator.state for rng in sync.get_attr("np_random")]
 
@@ -323,7 +323,7 @@ def test_action_batches_that_are_accepted():
         envs.reset(seed=0)
         outs.append(envs.step(actions))
     for out in outs[1:]:
-        assert all(same(x, y) for x, y in zip(outs[0], out))
+        assert all(same(x, y) for x, y in zip(outs[0], out, strict=True))
     envs = VRDLanderVectorEnv(3)
     envs.reset(seed=0)
     obs, rew, *_ = envs.step(np.zeros((3, 2), np.int64))

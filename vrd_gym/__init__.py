@@ -56,7 +56,7 @@ _LAZY_MODULES = ("envs", "policies", "benchmark", "sb3")
 def __getattr__(name: str) -> Any:
     # The environment classes and the upper rooms are imported on first use only.
     if name in ("VRDLanderEnv", "VRDLanderVectorEnv"):
-        from . import envs
+        from . import envs  # noqa: PLC0415 (lazy: gymnasium is imported on first use)
 
         return getattr(envs, name)
     if name in _LAZY_MODULES:

@@ -144,7 +144,8 @@ def _add_simulate(sub) -> None:
                    help=f"integrator step [s] (default {DEFAULT_SIM_DT:g}, with --planar "
                         f"{DEFAULT_PLANAR_SIM_DT:g})")
     p.add_argument("--duration", type=_float("--duration"), default=DEFAULT_DURATION_S,
-                   metavar="S", help=f"time simulated after touchdown [s] (default {DEFAULT_DURATION_S:g})")
+                   metavar="S",
+                   help=f"time simulated after touchdown [s] (default {DEFAULT_DURATION_S:g})")
     p.add_argument("--plot", metavar="FILE.png",
                    help="write y_G and y_G'' against time (with --planar: the time history and "
                         "a strip of frames of the landing); any format matplotlib writes (.png, "
@@ -181,10 +182,12 @@ def _summary(m, params: LanderParams, args) -> str:
         ("spring model", f"{params.spring_model} ({'damped' if params.damped else 'undamped'})"),
         ("touchdown velocity", f"{m.touchdown_velocity:.4f} m/s at t = {m.touchdown_time:.4f} s"),
         ("inversion point", f"{m.deceleration_time * 1e3:.2f} ms after touchdown"),
-        ("deceleration space Y_d", f"{m.Y_d * 1e3:.2f} mm (available {params.available_stroke_m * 1e3:.1f} mm)"),
+        ("deceleration space Y_d",
+         f"{m.Y_d * 1e3:.2f} mm (available {params.available_stroke_m * 1e3:.1f} mm)"),
         ("effective drop D", f"{m.D:.4f} m"),
         ("deceleration energy E_d", f"{m.E_d:.4f} J"),
-        ("peak deceleration y_G''", f"{m.peak_deceleration:.2f} m/s^2 (stroke {m.peak_deceleration_stroke:.2f})"),
+        ("peak deceleration y_G''",
+         f"{m.peak_deceleration:.2f} m/s^2 (stroke {m.peak_deceleration_stroke:.2f})"),
         ("peak specific force", f"{m.peak_specific_force:.2f} m/s^2 (accelerometer, y_G'' + g)"),
         ("theoretical best (Eq 30)", f"{m.theoretical_best:.2f} m/s^2"),
         ("best possible (full stroke)", f"{m.best_possible_deceleration:.2f} m/s^2"),
@@ -232,7 +235,8 @@ def _plot(result, path: str, fmt: str) -> None:
     ax1.plot(result.time, result.y, color="C0")
     ax1.set_ylabel("chassis height $y_G$ [m]")
     ax2.plot(result.time, result.acceleration, color="C0", lw=0.8, label=r"$\ddot y_G$")
-    ax2.axhline(m.theoretical_best, color="C3", ls="--", label=f"theoretical best {m.theoretical_best:.1f}")
+    ax2.axhline(m.theoretical_best, color="C3", ls="--",
+                label=f"theoretical best {m.theoretical_best:.1f}")
     ax2.axhline(m.best_possible_deceleration, color="C2", ls=":",
                 label=f"best possible (full stroke) {m.best_possible_deceleration:.1f}")
     for ax in (ax1, ax2):

@@ -144,7 +144,8 @@ class LanderParams:
     leg_length_m: float = 0.2527  # s = ||T - P||, hinge to foot
     leg_mass_position: float = 0.5  # hinge-to-CoM distance / s (not given by the paper)
     leg_inertia_kgm2: float | None = None  # about the leg's CoM; None: slender rod m_l s^2 / 12
-    end_angle_deg: float = -20.0  # phi: leg angle to the horizontal at full stroke (negative: below)
+    # phi: leg angle to the horizontal at full stroke (negative: below)
+    end_angle_deg: float = -20.0
     u_deg: float = 0.0  # u of Eqs 5 and 10 (not given by the paper)
     stroke_m: float = 0.13  # Y_d: vertical hinge travel over the full stroke, Eq 5
     # --- the drop -----------------------------------------------------------------------------
@@ -222,7 +223,8 @@ class LanderParams:
                                  f"{value!r}")
             x = float(value)
             if not math.isfinite(x) or not rng.contains(x):
-                raise ValueError(f"{f.name} = {value!r} is outside its valid range {rng.describe()}")
+                raise ValueError(
+                    f"{f.name} = {value!r} is outside its valid range {rng.describe()}")
             object.__setattr__(self, f.name, x)
         self._check_spring_arguments()
         self._check_geometry()
@@ -422,7 +424,7 @@ class LanderParams:
         k = d_k if self.spring_rate_Nm_per_rad is None else self.spring_rate_Nm_per_rad
         return (m0, k)
 
-    def replace(self, **changes: Any) -> "LanderParams":
+    def replace(self, **changes: Any) -> LanderParams:
         """A copy with some fields changed (validated again)."""
         unknown = set(changes) - {f.name for f in fields(self)}
         if unknown:

@@ -106,7 +106,8 @@ class PlanarLanderParams:
                 raise ValueError(f"{f.name} must be a number; got {value!r}") from None
             rng = self._RANGES[f.name]
             if not math.isfinite(x) or not rng.contains(x):
-                raise ValueError(f"{f.name} = {value!r} is outside its valid range {rng.describe()}")
+                raise ValueError(
+                    f"{f.name} = {value!r} is outside its valid range {rng.describe()}")
             object.__setattr__(self, f.name, x)
         self._check_soil()
         self._check_chassis()
@@ -183,7 +184,9 @@ class PlanarLanderParams:
         """e of the soil: 1 for the paper's ground, else the plastic soil's (0.5 by default)."""
         if self.soil_model == "paper":
             return 1.0
-        return DEFAULT_PLASTIC_RESTITUTION if self.soil_restitution is None else self.soil_restitution
+        if self.soil_restitution is None:
+            return DEFAULT_PLASTIC_RESTITUTION
+        return self.soil_restitution
 
     @property
     def soil_unloading_stiffness_N_per_m(self) -> float:
@@ -214,19 +217,19 @@ class PlanarLanderParams:
         raise ValueError(f"downhill must be 'leg1' or 'legs23'; got {downhill!r}")
 
     # ------------------------------------------------------------------------- variations --
-    def replace(self, **changes: Any) -> "PlanarLanderParams":
+    def replace(self, **changes: Any) -> PlanarLanderParams:
         """A copy with some planar fields changed (validated again)."""
         unknown = set(changes) - set(self.field_names())
         if unknown:
             raise ValueError(f"unknown planar parameter(s): {', '.join(sorted(unknown))}")
         return replace(self, **changes)
 
-    def with_leg(self, **leg_changes: Any) -> "PlanarLanderParams":
+    def with_leg(self, **leg_changes: Any) -> PlanarLanderParams:
         """A copy whose ``leg`` has some fields changed (validated again)."""
         return replace(self, leg=self.leg.replace(**leg_changes))
 
     @classmethod
-    def from_flat(cls, **changes: Any) -> "PlanarLanderParams":
+    def from_flat(cls, **changes: Any) -> PlanarLanderParams:
         """Build from one flat set of fields, planar and leg (LanderParams) names mixed."""
         planar = set(cls.field_names()) - {"leg"}
         leg_names = set(LanderParams.field_names())

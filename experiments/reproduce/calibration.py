@@ -221,14 +221,17 @@ class Evaluator:
         self._ref0: tuple[float, float] = (BASE.drop_height_m, 1.0)
         self._start: dict[tuple[str, str], tuple[float, float, Any]] | None = None
         out = self._fit([BASE], KEYS, tuple(READINGS), tol)[0]
-        assert out is not None, "the default model's reference cannot be fitted"
+        if out is None:
+            raise RuntimeError("the default model's reference cannot be fitted")
         ref = out["hinge"]["vrd-damped"]
-        assert ref.params is not None and ref.metrics is not None
+        if ref.params is None or ref.metrics is None:
+            raise RuntimeError("the default model's reference fit has no parameters")
         start = {}
         for reading, rows in out.items():
             for spec in row_specs({"E_d_star": ref.metrics.E_d, "design": None}, eq27=False):
                 r = rows[spec.key]
-                assert r.error < 1e-6, f"the default model's row {spec.key} cannot be fitted"
+                if not r.error < 1e-6:
+                    raise RuntimeError(f"the default model's row {spec.key} cannot be fitted")
                 if spec.fitted and r.params is not None:
                     start[(reading, spec.key)] = (float(getattr(r.params, spec.fit_field)),
                                                   r.params.drop_height_m, r.dr_dlambda)
@@ -270,7 +273,8 @@ class Evaluator:
             out[i] = {rd: {"vrd-damped": ref} for rd in readings}
         for (i, key, damped, reading), r in zip(owner, fits, strict=True):
             per = out[i]
-            assert per is not None
+            if per is None:  # set above for every valid base
+                raise RuntimeError(f"base {i} has no reference fit")
             for rd in (readings if damped else (reading,)):
                 per[rd][key] = r
         return out

@@ -86,12 +86,13 @@ class Settings:
         """Table 5's grid sizes (see :data:`experiments.paper_values.TABLE5_POINTS`)."""
         n = PV.TABLE5_POINTS
         for k, (lo, hi, inc) in PV.TABLE5.items():  # each count reproduces the printed increment
-            assert abs((hi - lo) / (n[k] - 1) - inc) < 0.5 * 10 ** math.floor(math.log10(inc) - 1)
+            if not abs((hi - lo) / (n[k] - 1) - inc) < 0.5 * 10 ** math.floor(math.log10(inc) - 1):
+                raise RuntimeError(f"TABLE5_POINTS[{k!r}] does not reproduce the increment {inc}")
         return ((n["lander_mass_kg"], n["gravity_m_s2"]),
                 (n["ground_stiffness_N_per_m"], n["ground_friction"]))
 
     @classmethod
-    def full(cls, seed: int = 1) -> "Settings":
+    def full(cls, seed: int = 1) -> Settings:
         mg, gr = cls.table5_shapes()
         return cls(
             quick=False, sim_dt=DEFAULT_SIM_DT, fit_duration_s=0.4, table_duration_s=1.0,
@@ -102,7 +103,7 @@ class Settings:
         )
 
     @classmethod
-    def coarse(cls, seed: int = 1) -> "Settings":
+    def coarse(cls, seed: int = 1) -> Settings:
         return cls(
             quick=True, sim_dt=1e-4, fit_duration_s=0.3, table_duration_s=0.8,
             history_duration_s=0.25, map_duration_s=0.3, mass_gravity_shape=(16, 10),
@@ -129,7 +130,7 @@ class Progress:
                 TimeElapsedColumn,
                 TimeRemainingColumn,
             )
-            from rich.progress import Progress as RichProgress
+            from rich.progress import Progress as RichProgress  # noqa: PLC0415
 
             self._progress = RichProgress(
                 TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -137,7 +138,7 @@ class Progress:
                 console=Console(stderr=True), transient=False,
             )
 
-    def __enter__(self) -> "Progress":
+    def __enter__(self) -> Progress:
         if self._progress is not None:
             self._progress.start()
         return self

@@ -15,7 +15,8 @@ __all__ = ["compute", "describe", "plot", "section"]
 
 #: Table 4 row and panel title of each panel.
 PANELS: tuple[tuple[str, str], ...] = (("vrd-damped", "(a) m_l = m_l,ref"),) + tuple(
-    (f"vrd-leg-{f}", f"({c}) m_l = {f} m_l,ref") for f, c in zip(LEG_MASS_FACTORS, "bcd"))
+    (f"vrd-leg-{f}", f"({c}) m_l = {f} m_l,ref")
+    for f, c in zip(LEG_MASS_FACTORS, "bcd", strict=True))
 
 
 def compute(ctx: Context) -> dict[str, Any]:
@@ -35,7 +36,7 @@ def compute(ctx: Context) -> dict[str, Any]:
 def plot(ctx: Context, data: dict[str, Any]) -> str:
     plt = style.pyplot()
     fig, axes = plt.subplots(1, 4, figsize=(11, 2.9), sharey=True)
-    for ax, (key, title), r in zip(axes, PANELS, data["rows"]):
+    for ax, (key, title), r in zip(axes, PANELS, data["rows"], strict=True):
         h = data["histories"][key]
         ax.plot(h["t"], h["acc"], color="tab:blue", lw=0.9, label="ÿ_G")
         ax.plot(h["t"], h["a_th"], color="red", lw=1.3, label="theoretical best")

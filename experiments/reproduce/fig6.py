@@ -21,7 +21,7 @@ def compute(ctx: Context) -> dict[str, Any]:
     """The drum of Table 2, its profile at both ends of the stroke, its points as rows."""
     d = synthesize(BASE)
     rows = [{"alpha_rad": a, "beta_rad": b, "x_m": x, "y_m": y}
-            for a, b, (x, y) in zip(d.alpha, d.beta, d.profile)]
+            for a, b, (x, y) in zip(d.alpha, d.beta, d.profile, strict=True)]
     return {"design": d, "rows": rows, "radius": np.hypot(d.profile[:, 0], d.profile[:, 1])}
 
 

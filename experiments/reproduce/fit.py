@@ -323,7 +323,8 @@ def simulate_many(params: Sequence[LanderParams | None], *, sim_dt: float, durat
     steps: dict[float, list[int]] = {}
     for i in idx:
         p = params[i]
-        assert p is not None
+        if p is None:  # idx holds the given ones only
+            continue
         steps.setdefault(resolving_sim_dt(p, sim_dt), []).append(i)
 
     def run(part: list[int], dt: float) -> None:

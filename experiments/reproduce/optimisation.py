@@ -37,7 +37,7 @@ OPT_BOUNDS: dict[str, tuple[float, float, str]] = {
 
 def _design_params(x: Sequence[float]) -> LanderParams:
     """A candidate of Eq 31; the drum is synthesised for F_c = E_d / Y_d, E_d = (m/3) g H."""
-    kw = {OPT_BOUNDS[n][2]: float(v) for n, v in zip(OPT_BOUNDS, x)}
+    kw = {OPT_BOUNDS[n][2]: float(v) for n, v in zip(OPT_BOUNDS, x, strict=True)}
     m = kw["lander_mass_kg"]
     kw["design_foot_force_N"] = (m / 3.0) * BASE.gravity_m_s2 * BASE.drop_height_m / kw["stroke_m"]
     return BASE.replace(**kw)
@@ -79,12 +79,13 @@ def _run_de(ctx: Context, bounds: list[tuple[float, float]], label: str) -> dict
         wall = time.perf_counter() - t0
     p = _design_params(res.x)
     d = synthesize(p)
-    return {"label": label, "x": dict(zip(OPT_BOUNDS, map(float, res.x))),
+    return {"label": label, "x": dict(zip(OPT_BOUNDS, map(float, res.x), strict=True)),
             "eta_E": d.eta_E, "objective": float(res.fun), "nfev": int(res.nfev),
             "nit": int(res.nit), "feasible": d.feasible, "preload_force_N": d.preload_force_N,
             "M_0": d.preload_torque_Nm, "F_y": p.design_foot_force_N,
             "E_d": d.target_energy_J, "history": history, "wall_s": wall,
-            "bounds": {n: b for n, b in zip(OPT_BOUNDS, bounds)}, "message": str(res.message)}
+            "bounds": {n: b for n, b in zip(OPT_BOUNDS, bounds, strict=True)},
+            "message": str(res.message)}
 
 
 def compute(ctx: Context) -> dict[str, Any]:

@@ -239,7 +239,8 @@ def _plot_time_histories(ctx: Context, scen: list[tuple[str, dict[str, Any]]],
         off_scale = []
         for i_pol, pname in enumerate(names):
             h = runs[(sname, pname)].history
-            assert h is not None  # the time histories are recorded
+            if h is None:  # the time histories are recorded
+                raise RuntimeError(f"{sname}/{pname}: no time history recorded")
             keep = np.isfinite(h["t"]) & (h["t"] <= window + 1e-9)
             t = h["t"][keep]
             col = colors(i_pol % 10)
@@ -278,8 +279,8 @@ def _plot_maps(ctx: Context, gname: str, title: str, xs: np.ndarray, ys: np.ndar
                 xlabel: str, ylabel: str, res: dict[str, dict[str, np.ndarray]]) -> str:
     plt = style.pyplot()
     import matplotlib as mpl  # noqa: PLC0415 - optional, imported with pyplot (see style)
-    from matplotlib.colors import LogNorm, Normalize
-    from matplotlib.patches import Rectangle
+    from matplotlib.colors import LogNorm, Normalize  # noqa: PLC0415
+    from matplotlib.patches import Rectangle  # noqa: PLC0415
 
     def edges(c: np.ndarray) -> np.ndarray:  # cell edges of the "nearest" shading
         mid = 0.5 * (c[1:] + c[:-1])
@@ -308,7 +309,7 @@ def _plot_maps(ctx: Context, gname: str, title: str, xs: np.ndarray, ys: np.ndar
         for i, pname in enumerate(names):
             ax = axes[i, jj]
             im = ax.pcolormesh(xs, ys, vals[pname], cmap=cmap, norm=norm, shading="nearest")
-            for j2, i2 in zip(*np.nonzero(res[pname]["bottomed_out"])):
+            for j2, i2 in zip(*np.nonzero(res[pname]["bottomed_out"]), strict=True):
                 ax.add_patch(Rectangle((xe[i2], ye[j2]), xe[i2 + 1] - xe[i2], ye[j2 + 1] - ye[j2],
                                        facecolor="none", edgecolor="black", hatch="///", lw=0.0))
             ax.set_title(f"{pname}: {label.split(' [')[0]}")

@@ -37,13 +37,13 @@ def fitted_rows(ctx: Context) -> dict[str, Any]:
     ref = reference(ctx)
     y_star, e_star, h0 = ref["Y_d_star"], ref["E_d_star"], ref["H_star"]
     rows = fit_rows(ctx, row_specs(ref, eq27=False), y_star, e_star, h0, "Table 4 fits (Eqs 35-36)")
-    for r, spec in zip(rows, row_specs(ref, eq27=False)):
+    for r, spec in zip(rows, row_specs(ref, eq27=False), strict=True):
         r["paper_key"] = spec.paper_key
     by_key = {r["key"]: r for r in rows}
     add_eps(rows, {True: by_key["vrd-damped"], False: by_key["vrd-undamped"]})
     eq27_specs = row_specs(ref, eq27=True)
     eq27 = fit_rows(ctx, eq27_specs, y_star, e_star, h0, "Table 4, Eq 27 VRD fits")
-    for r, spec in zip(eq27, eq27_specs):
+    for r, spec in zip(eq27, eq27_specs, strict=True):
         r["paper_key"] = spec.paper_key
     e_by = {r["key"]: r for r in eq27}
     add_eps(eq27, {True: e_by["vrd-eq27-damped"], False: e_by["vrd-eq27-undamped"]})

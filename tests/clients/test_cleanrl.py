@@ -234,7 +234,7 @@ def train(envs: gym.vector.VectorEnv, args: Args) -> dict:
                 nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
                 optimizer.step()
                 losses.append(loss.item())
-    changed = any(not torch.equal(a, b) for a, b in zip(before, agent.parameters()))
+    changed = any(not torch.equal(a, b) for a, b in zip(before, agent.parameters(), strict=True))
     return {"global_step": global_step, "episodes": episodes, "losses": losses,
             "changed": changed, "steps_trained": steps_trained}
 

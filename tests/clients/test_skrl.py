@@ -103,7 +103,8 @@ def test_skrl_ppo_short_run(tmp_path):
     assert len(data["Loss / Policy loss"]) == len(data["Loss / Value loss"]) == 256 // 32
     assert np.isfinite(data["Loss / Policy loss"]).all()
     assert np.isfinite(data["Loss / Value loss"]).all()
-    assert any(not torch.equal(a, b) for a, b in zip(before, agent.policy.parameters()))
+    assert any(not torch.equal(a, b)
+               for a, b in zip(before, agent.policy.parameters(), strict=True))
     # the statistics of the ended episodes, tracked at every step from the first end on
     # (by step 60 at the latest)
     assert len(data["Reward / Total reward (max)"]) >= 256 - MAX_STEPS

@@ -40,7 +40,8 @@ def test_ppo_on_subproc_vec_env_with_vec_normalize():
         # one observation per step and sub-environment, plus the first resets
         assert venv.obs_rms.count == pytest.approx(512 + 2 + 1e-4)
         assert np.isfinite(venv.obs_rms.mean).all() and (venv.obs_rms.var > 0).all()
-        assert any(not torch.equal(a, b) for a, b in zip(before, model.policy.parameters()))
+        assert any(not torch.equal(a, b)
+                   for a, b in zip(before, model.policy.parameters(), strict=True))
         episodes = list(model.ep_info_buffer)
         assert len(episodes) >= 4
         assert all(1 <= e["l"] <= 100 and np.isfinite(e["r"]) and e["r"] < 0 for e in episodes)
@@ -64,7 +65,8 @@ def test_recurrent_ppo_on_the_batched_adapter():
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(512)
     assert model.num_timesteps == 512
-    assert any(not torch.equal(a, b) for a, b in zip(before, model.policy.parameters()))
+    assert any(not torch.equal(a, b)
+               for a, b in zip(before, model.policy.parameters(), strict=True))
     episodes = list(model.ep_info_buffer)
     assert len(episodes) >= 4 and all(e["l"] <= 100 and e["r"] < 0 for e in episodes)
 

@@ -74,7 +74,7 @@ def test_tianshou_ppo_on_its_vector_envs():
         assert result.train_step == 1024 and result.train_episode >= (1024 - 4 * 60) // 60
         assert result.update_step > 0
         after = list(algorithm.parameters())
-        assert any(not torch.equal(a, b) for a, b in zip(before, after))
+        assert any(not torch.equal(a, b) for a, b in zip(before, after, strict=True))
         assert all(torch.isfinite(p).all() for p in after)
         stats = test_collector.collect(n_episode=4, reset_before_collect=True)
         assert stats.n_collected_episodes == 4

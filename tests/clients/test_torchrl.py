@@ -64,7 +64,7 @@ def test_gym_wrapper_on_the_native_vector_env(mode):
         returns = td["next", "episode_return"].squeeze(-1)
         for i in range(N_ENVS):
             ends = torch.nonzero(done[i]).flatten().tolist()
-            for start, end in zip([-1, *ends], ends):
+            for start, end in zip([-1, *ends], ends, strict=False):
                 np.testing.assert_allclose(rewards[i, start + 1:end + 1].sum(),
                                            returns[i, end], rtol=1e-5)
     env.close()

@@ -45,7 +45,7 @@ def test_the_creator_gives_the_single_and_the_native_vector_environment():
 
 
 def test_ppo_trains_for_two_iterations(ray_session):
-    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.algorithms.ppo import PPOConfig  # noqa: PLC0415 (heavy: this test only)
 
     assert register() == ENV_NAME == ENV_ID
     for mode, runners in (("vector_entry_point", 0), ("sync", 1)):
@@ -72,7 +72,7 @@ def test_ppo_trains_for_two_iterations(ray_session):
 
 def test_the_example_runs(ray_session, tmp_path, capsys):
     sys.path.insert(0, str(ROOT))
-    from experiments import rllib_ppo
+    from experiments import rllib_ppo  # noqa: PLC0415 (after the root is on sys.path)
 
     assert rllib_ppo.main(["--iterations", "1", "--num-envs", "4", "--train-batch", "512",
                            "--checkpoint", str(tmp_path / "ppo")]) == 0

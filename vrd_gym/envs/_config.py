@@ -98,7 +98,8 @@ FRICTION_LOCK_DEFLECTION = 0.02
 PARAM_OBS_SCALES: tuple[tuple[str, float], ...] = tuple(
     (name, scale) for name, scale, _unit, _what in PARAM_CHANNELS
 )
-assert len(PARAM_OBS_SCALES) == S.N_PARAM_OBS
+if len(PARAM_OBS_SCALES) != S.N_PARAM_OBS:  # the layout and the step's row must agree
+    raise RuntimeError(f"{len(PARAM_OBS_SCALES)} parameter channels, {S.N_PARAM_OBS} in the row")
 
 #: The metrics of the physics core, by name (DropMetrics' fields), in the last step's info.
 METRIC_NAMES = _METRIC_NAMES
@@ -106,7 +107,8 @@ METRIC_NAMES = _METRIC_NAMES
 INFO_KEYS: tuple[str, ...] = METRIC_NAMES + (
     "rebound_over_stroke", "settled", "is_success", "friction_locked", "episode_return",
 )
-_FLOAT_METRIC_COLS = np.array([k for k, name in enumerate(METRIC_NAMES) if name not in BOOL_METRICS])
+_FLOAT_METRIC_COLS = np.array(
+    [k for k, name in enumerate(METRIC_NAMES) if name not in BOOL_METRICS])
 _BOOL_METRIC_COLS = np.array([k for k, name in enumerate(METRIC_NAMES) if name in BOOL_METRICS])
 _FLOAT_INFO = tuple(METRIC_NAMES[k] for k in _FLOAT_METRIC_COLS) + (
     "rebound_over_stroke", "episode_return",
@@ -343,7 +345,9 @@ class EnvConfig:
                 raise ValueError(f"{exc} ({where})" if where else str(exc)) from None
 
         self.obs_dim = layout.dim
-        assert self.obs_dim == S.N_BASE_OBS + (S.N_PARAM_OBS if self.observe_params else 0)
+        if self.obs_dim != S.N_BASE_OBS + (S.N_PARAM_OBS if self.observe_params else 0):
+            raise RuntimeError(f"the observation layout has {self.obs_dim} channels, the step "
+                               f"writes {S.N_BASE_OBS} (+ {S.N_PARAM_OBS} parameters)")
         self.obs_low = layout.low
         self.obs_high = layout.high
         self._row_of = ParamsCache(self._compute_row)  # a repeated parameter set: one copy
@@ -463,7 +467,7 @@ class EnvConfig:
         """
         floats, flags = self._info_buffers(batch, f, np.array([i], dtype=np.intp))
         rows = [float(x) for x in floats[:, i]] + [bool(x) for x in flags[:, i]]
-        return {key: rows[r] for key, r in zip(INFO_KEYS, _INFO_ROW)}
+        return {key: rows[r] for key, r in zip(INFO_KEYS, _INFO_ROW, strict=True)}
 
     def vector_episode_infos(
         self, batch: LanderBatch, f: np.ndarray, indices: np.ndarray
@@ -479,7 +483,8 @@ class EnvConfig:
         masks[:, idx] = True
         rows = list(floats) + list(flags)  # in _FLOAT_INFO + _BOOL_INFO order
         values = [rows[r] for r in _INFO_ROW]
-        return dict(zip(_INFO_ORDER, [x for pair in zip(values, list(masks)) for x in pair]))
+        pairs = [x for pair in zip(values, list(masks), strict=True) for x in pair]
+        return dict(zip(_INFO_ORDER, pairs, strict=True))
 
     def _info_buffers(self, batch: LanderBatch, f: np.ndarray,
                       idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

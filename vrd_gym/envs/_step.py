@@ -104,7 +104,8 @@ class EnvRow(Layout):
 
 
 N_PARAM_OBS = 5
-assert EnvRow.XPARAM == len(EnvRow) - 1  # the parameter observations fill the row's end
+if EnvRow.XPARAM != len(EnvRow) - 1:  # the parameter observations fill the row's end
+    raise RuntimeError("EnvRow.XPARAM must be the row layout's last entry")
 N_F = EnvRow.XPARAM + N_PARAM_OBS
 _LEGACY = legacy_names("F_", EnvRow)
 
@@ -120,7 +121,9 @@ def __getattr__(name: str) -> Any:
 # ------------------------------------------------------------------ the observation --
 # The channels' scales (imported above) and their order are the observation layout's, defined
 # once in observation.py; the privileged channels are the row's F_XPARAM block.
-assert _observation.N_PARAM_OBS == N_PARAM_OBS
+if _observation.N_PARAM_OBS != N_PARAM_OBS:
+    raise RuntimeError(f"the observation layout has {_observation.N_PARAM_OBS} parameter "
+                       f"channels, the step's row {N_PARAM_OBS}")
 
 _run_block = K.run_block
 # every entry point compiles in the kernel's run_block, the laws and metrics it inlines and the

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import fields
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -54,7 +54,7 @@ DOMAINS: dict[str, dict[str, Any]] = {
 }
 
 #: What a domain argument may be: a name of :data:`DOMAINS` or a mapping of parameters.
-DomainSpec = Union[str, Mapping[str, Any]]
+DomainSpec = str | Mapping[str, Any]
 
 _FIELD_ORDER: tuple[str, ...] = tuple(f.name for f in fields(LanderParams))
 _STRING_FIELDS = {"spring_model"}

@@ -267,7 +267,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Version History
 
     * v0: Initial version.
-    """
+    """  # noqa: E501 (the Markdown tables of the Gymnasium docstring sections: a row cannot wrap)
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
@@ -437,7 +437,8 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         raise SimulationError("the lander's state stopped being finite")
 
     def _frame(self) -> np.ndarray:
-        assert self._renderer is not None
+        if self._renderer is None:
+            raise RuntimeError("render() creates the renderer before it draws a frame")
         st = self._state[0]
         acc = self._acc[0]
         row = self._row

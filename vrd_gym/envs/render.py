@@ -19,7 +19,6 @@ import sys
 from typing import Any
 
 import numpy as np
-
 from gymnasium import logger
 
 from ..params import LanderParams
@@ -60,14 +59,14 @@ def display_available() -> bool:
 
 def _window_backend() -> str | None:
     try:
-        import pygame  # noqa: F401
+        import pygame  # noqa: F401, PLC0415 (optional: only for a window)
 
         return "pygame"
     except ImportError:
         pass
     try:
-        import matplotlib
-        from matplotlib import rcsetup
+        import matplotlib  # noqa: PLC0415 (optional: only for a window)
+        from matplotlib import rcsetup  # noqa: PLC0415
 
         backend = matplotlib.get_backend()
         interactive = {b.lower() for b in rcsetup.interactive_bk}
@@ -238,7 +237,7 @@ class HumanViewer:
         if self._backend is None:
             self._open(frame)
         if self._backend == "pygame":
-            import pygame
+            import pygame  # noqa: PLC0415 (optional: the window's backend)
 
             pygame.event.pump()
             surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1)))
@@ -246,7 +245,7 @@ class HumanViewer:
             pygame.display.flip()
             self._clock.tick(self.fps)
         elif self._backend == "matplotlib":
-            import matplotlib.pyplot as plt
+            import matplotlib.pyplot as plt  # noqa: PLC0415 (optional: the window's backend)
 
             self._im.set_data(frame)
             self._fig.canvas.draw_idle()
@@ -264,7 +263,7 @@ class HumanViewer:
         try:
             if _window_backend() != "pygame":
                 raise ImportError
-            import pygame
+            import pygame  # noqa: PLC0415 (optional: the window's backend)
 
             pygame.display.init()
             self._screen = pygame.display.set_mode((frame.shape[1], frame.shape[0]))
@@ -272,27 +271,27 @@ class HumanViewer:
             self._clock = pygame.time.Clock()
             self._backend = "pygame"
             return
-        except Exception:  # no pygame, or it cannot open a window: try matplotlib
-            pass
+        except (ImportError, RuntimeError):  # no pygame, or no window (pygame.error): matplotlib
+            pass  # noqa: S110 (falls through to the next backend)
         try:
-            import matplotlib.pyplot as plt
+            import matplotlib.pyplot as plt  # noqa: PLC0415 (optional: the window's backend)
 
             plt.ion()
             self._fig, ax = plt.subplots(num=self.title)
             ax.set_axis_off()
             self._im = ax.imshow(frame)
             self._backend = "matplotlib"
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 (each GUI toolkit raises its own errors)
             self._backend = "none"
             logger.warn(f"render_mode='human' could not open a window ({exc}); frames not shown")
 
     def close(self) -> None:
         if self._backend == "pygame":
-            import pygame
+            import pygame  # noqa: PLC0415 (optional: the window's backend)
 
             pygame.display.quit()
         elif self._backend == "matplotlib":
-            import matplotlib.pyplot as plt
+            import matplotlib.pyplot as plt  # noqa: PLC0415 (optional: the window's backend)
 
             plt.close(self._fig)
         self._backend = None

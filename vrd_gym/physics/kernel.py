@@ -1,11 +1,12 @@
-"""The compiled fixed-step integrator of the one-third lander (Sec 3.2; derivation in docs/model.md).
+"""The compiled fixed-step integrator of the one-third lander (Sec 3.2; derivation:
+docs/model.md).
 
 Generalised coordinates ``q = (y, varphi)``: ``y`` the hinge (chassis) height above the ground
 [m], ``varphi`` the leg deflection from its rest angle [rad] (``theta = theta_0 + varphi``).
 The equations of motion (Lagrange)::
 
-    [ M_t            m_l a cos(th) ] [ y''   ]   [ -M_t g + F_n + m_l a sin(th) varphi'^2                ]
-    [ m_l a cos(th)  J             ] [ phi'' ] = [ -m_l g a cos(th) - M_k - M_stop - c varphi' + tau_foot ]
+    [M_t           m_l a cos(th)] [y''  ]   [-M_t g + F_n + m_l a sin(th) varphi'^2               ]
+    [m_l a cos(th) J            ] [phi''] = [-m_l g a cos(th) - M_k - M_stop - c varphi' + tau_foot]
 
 with ``M_t = m/3 + m_l``, ``J = m_l a^2 + I_Q``, ``tau_foot = s (F_n cos th - F_t sin th)``.
 The constitutive laws (spring, drum, ground, end stop, friction, energies) are those of

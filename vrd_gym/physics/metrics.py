@@ -230,5 +230,5 @@ def metrics_from_acc(
                   np.array([float(energy0)]), np.array([float(energy_now)]), out)
     return DropMetrics(**{
         name: bool(x) if name in BOOL_METRICS else float(x)
-        for name, x in zip(METRIC_NAMES, out[0].tolist())
+        for name, x in zip(METRIC_NAMES, out[0].tolist(), strict=True)
     })

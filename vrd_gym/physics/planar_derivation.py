@@ -95,7 +95,7 @@ def lambdified():
     params = sp.symbols(" ".join(SYMBOLS), real=True)
     t = sp.Symbol("t")
     subs = {}
-    for qi, ui, qsym, usym in zip(q, u, qs, us):
+    for qi, ui, qsym, usym in zip(q, u, qs, us, strict=True):
         subs[ui] = usym
         subs[qi] = qsym
     # rates first (they contain the functions), then the functions themselves

@@ -1,4 +1,5 @@
-"""The compiled fixed-step integrator of the planar (3 d.o.f.) lander (derivation: docs/planar_model.md).
+"""The compiled fixed-step integrator of the planar (3 d.o.f.) lander (derivation:
+docs/planar_model.md).
 
 Generalised coordinates ``q = (x, y, psi, varphi_1, varphi_23)``: the centre O of the hinge
 circle in the plane of symmetry (x horizontal towards leg 1, y up) [m], the pitch psi [rad], the
@@ -32,8 +33,15 @@ import numpy as np
 # The laws shared with the one-third core (spring models, drum torque, branch-free atan/cos/sin):
 # the one place this core imports them from.
 from . import kernel as K
-from .kernel import (SINCOS_MAX_ARG, _TWO_OVER_PI, _atan, _cos_sin, _cos_sin_scalar,  # noqa: F401
-                     _spring_law, spring_torque)
+from .kernel import (  # noqa: F401
+    _TWO_OVER_PI,
+    SINCOS_MAX_ARG,
+    _atan,
+    _cos_sin,
+    _cos_sin_scalar,
+    _spring_law,
+    spring_torque,
+)
 
 __all__ = [
     "ACC",
@@ -304,8 +312,8 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     """Everything of one state the step needs, from scalars only (inlined in the SIMD loop).
 
     ``cst``: (m_c, m_l, a, I_Q, I_ax, I_c, h, r_h, s, m_tot, g, k_gd, c_gd, k_unload, sin a,
-    cos a, Delta beta, k_end, c_end, R_c, z_bottom, z_top, 1/m_tot, tan a). ``mk1``, ``mk2``: the spring torques of
-    leg 1 and of each of legs 2-3; ``ch1``, ``ch2``: their hinge damping.
+    cos a, Delta beta, k_end, c_end, R_c, z_bottom, z_top, 1/m_tot, tan a). ``mk1``, ``mk2``: the
+    spring torques of leg 1 and of each of legs 2-3; ``ch1``, ``ch2``: their hinge damping.
     Returns the mass matrix (lower triangle), the generalised forces without damping, the
     damping matrix (lower triangle), the contact quantities, the generalised forces without the
     contacts, and what the metrics need (the feet along the slope, the legs' CoMs).
@@ -325,8 +333,8 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     vn2 = vn0 + jnp2 * vpsi + jnt2 * v2
     ff1, fk1, cg1, de1 = _soil(d1, vn1, dent1, kgd, kun, cgd)
     ff2, fk2, cg2, de2 = _soil(d2, vn2, dent2, kgd, kun, cgd)
-    # chassis corners (body points in the plane of symmetry); of each pair of corners (bottom, top) only the lower can touch: the one on the side the
-    # chassis leans towards the ground
+    # chassis corners (body points in the plane of symmetry); of each pair of corners (bottom,
+    # top) only the lower can touch: the one on the side the chassis leans towards the ground
     uc = _lower_corner(cp, sp, sa, ca, rc)
     dc0, jc0, fc0, kc0, cc0 = _corner(x, y, cp, sp, uc, zb, sa, ca, vx, vy, vpsi, kgd, cgd)
     dc1, jc1, fc1, kc1, cc1 = _corner(x, y, cp, sp, uc, zt, sa, ca, vx, vy, vpsi, kgd, cgd)
@@ -792,7 +800,8 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         sc[R.S1, j] = s1
         sc[R.C2, j] = c2
         sc[R.S2, j] = s2
-        small = abs(psi) <= SINCOS_MAX_ARG and abs(t1) <= SINCOS_MAX_ARG and abs(t2) <= SINCOS_MAX_ARG
+        small = (abs(psi) <= SINCOS_MAX_ARG and abs(t1) <= SINCOS_MAX_ARG
+                 and abs(t2) <= SINCOS_MAX_ARG)
         sc[R.BIG, j] = 0.0 if small else 1.0  # (NaN included)
     inv_dt = 1.0 / dt
     x_last = float(n_table - 1)

@@ -1,4 +1,5 @@
-"""The landing metrics of the planar lander from the kernel's accumulators (docs/planar_model.md §7).
+"""The landing metrics of the planar lander from the kernel's accumulators
+(docs/planar_model.md §7).
 
 The first core's metrics (docs/model.md §7) are kept under their names, read for a landing on a
 slope along the ground's normal n (on flat ground n is the vertical and they are the first
@@ -253,5 +254,5 @@ def metrics_from_row(row: np.ndarray) -> PlanarMetrics:
     """:class:`PlanarMetrics` from one row of :func:`metrics_array`."""
     return PlanarMetrics(**{
         name: bool(x) if name in BOOL_METRICS else float(x)
-        for name, x in zip(METRIC_NAMES, row.tolist())
+        for name, x in zip(METRIC_NAMES, row.tolist(), strict=True)
     })

@@ -66,7 +66,8 @@ class Touchdown:
 
     state: np.ndarray  # (N_STATE,): exact velocities (not yet the leapfrog's half step)
     time_from_release_s: float  # release: the instant the vertical velocity was zero
-    before_nominal_s: float  # how much before the nominal touchdown the first contact came (< 0: after)
+    # how much before the nominal touchdown the first contact came (< 0: after)
+    before_nominal_s: float
     first_contact: str  # "leg1", "legs23" or "all" (within 1e-12 m of each other)
 
 
@@ -162,7 +163,8 @@ def touchdown(params: PlanarLanderParams) -> Touchdown:
         if lowest(tau_r) <= 0.0:
             raise ValueError(
                 f"no ballistic fall reaches the ground from above: at release ({-tau_r:.4g} s "
-                f"before the nominal touchdown) a foot would lie inside the slope ({where(tau_r)}); "
+                f"before the nominal touchdown) a foot would lie inside the slope "
+                f"({where(tau_r)}); "
                 "valid: a smaller pitch, pitch rate or downhill velocity, or a larger touchdown "
                 "speed")
         # the first contact lies between release and the instant the CoM has fallen well past

@@ -64,7 +64,8 @@ class _X(Layout):
 
 
 _N_STATE = len(State)
-assert all(_X[m.name] == m for m in State)  # the ODE state starts with the lander's state
+if any(_X[m.name] != m for m in State):  # the ODE state starts with the lander's state
+    raise RuntimeError("the reference's ODE state must start with the kernel's State layout")
 
 
 def _rhs_factory(row: np.ndarray, tables: np.ndarray, c_hinge: float):
@@ -154,7 +155,7 @@ def reference_drop(
     y_s, phi_s = states[:, State.Y], states[:, State.PHI]
     # accelerations of the continuous model at the samples (friction included)
     if params.ground_friction > 0:
-        acc = np.array([rhs(ti, xi)[_X.VY] for ti, xi in zip(t, x.T)])
+        acc = np.array([rhs(ti, xi)[_X.VY] for ti, xi in zip(t, x.T, strict=True)])
     else:
         out = np.empty((t.size, 3))
         rows = np.broadcast_to(row, (t.size, row.size)).copy()

@@ -52,7 +52,8 @@ class VRDDesign:
     """A synthesised drum: the map between drum angle and leg angle and everything derived.
 
     Angles ``alpha`` (drum) and ``beta`` (leg) are counted from the end of the stroke (see the
-    module docstring); ``phi_grid`` counts the leg deflection from touchdown (``Delta beta - beta``).
+    module docstring); ``phi_grid`` counts the leg deflection from touchdown
+    (``Delta beta - beta``).
     """
 
     foot_force_N: float  # F_c, Eq 6
@@ -229,7 +230,7 @@ def _synthesize_cached(
     # Profile (Eqs 15-17) over the nodes that lie within the stroke.
     a = alpha[: lam + 1]
     b = beta[: lam + 1]
-    dbeta = np.array([rhs(ai, [bi])[0] for ai, bi in zip(a, b)])
+    dbeta = np.array([rhs(ai, [bi])[0] for ai, bi in zip(a, b, strict=True)])
     dg = r * dbeta
     d2g = np.gradient(dg, SYNTHESIS_STEP_RAD)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # (an unreal profile)
@@ -237,7 +238,8 @@ def _synthesize_cached(
         l_t = c_d * np.sin(gamma) / (1.0 + d2g / np.sqrt(c_d**2 - dg**2))
     base = np.einsum("nij,j->ni", _rot(a), np.array([c_d, 0.0]))
     arm = np.einsum(
-        "nij,njk,kl,l->ni", _rot(a), _rot(-gamma), _rot(np.array(-math.pi / 2)), np.array([1.0, 0.0])
+        "nij,njk,kl,l->ni", _rot(a), _rot(-gamma), _rot(np.array(-math.pi / 2)),
+        np.array([1.0, 0.0]),
     )
     profile = base + arm * l_t[:, None]
     margin = float(np.min(c_d - np.abs(dg)))

@@ -101,7 +101,7 @@ class _Helpers:
             result, error = None, None
             try:
                 result = fn(*args, lo, hi)
-            except BaseException as exc:  # handed to the calling thread
+            except BaseException as exc:  # noqa: BLE001 (re-raised in the calling thread)
                 error = exc
             with self._cv:
                 self._results.append(result)

@@ -265,7 +265,8 @@ def _run_batch(venv: Any, pol: Policy | None, schedule: np.ndarray | None, m: in
     finished = 0
     while finished < m:
         if steps_of is None:
-            assert pol is not None
+            if pol is None:
+                raise ValueError("an episode needs a policy or an action schedule")
             a = np.ascontiguousarray(
                 np.asarray(pol.act(obs), dtype=np.float64).reshape(m, act_dim))
         else:

@@ -165,7 +165,8 @@ def _optimise(params: LanderParams, env: dict[str, Any], settings: OracleSetting
     if best_sched is None:
         actions, info, base_name = best_base.actions, best_base.info, best_base.name
     else:
-        assert best_x is not None  # set with best_sched
+        if best_x is None:  # set with best_sched
+            raise RuntimeError("the best schedule has no parameters")
         full = best_sched.actions(best_x)
         final = sim.run(full)
         evaluations += 1

@@ -59,7 +59,8 @@ def closed_loop_base(policy: Policy, params: LanderParams,
     realises them (the damping command clipped to [-1, 1], the ratchet engaged or not: an
     identical replay, and a clean schedule to start from)."""
     run = rollout(policy, EnvConfig(**env), params=params, record_actions=True, parallel=False)
-    assert run.actions is not None
+    if run.actions is None:  # record_actions=True records them
+        raise RuntimeError("the rollout recorded no actions")
     a = run.actions[0, : int(run.lengths[0])].copy()
     a[:, 0] = np.clip(a[:, 0], -1.0, 1.0)
     a[:, 1] = np.where(a[:, 1] > 0.0, 1.0, -1.0)
