@@ -1,4 +1,4 @@
-# Two entry points: `make test` and `make demo`. Both create .venv/ at the repository root if it
+# Two entry points: `make test` and `make demo` (and `make lint`, the static checks CI runs). Both create .venv/ at the repository root if it
 # is missing and install the project into it. `make test` also creates .venv-rllib/ (RLlib
 # pins its own Gymnasium, so it gets an environment of its own) and runs the RLlib tests there.
 PYTHON ?= python3
@@ -6,13 +6,14 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 CLIENTS_STAMP := $(VENV)/.installed-clients
+LINT_STAMP := $(VENV)/.installed-lint
 RLLIB_VENV := .venv-rllib
 RLLIB_BIN := $(RLLIB_VENV)/bin
 RLLIB_STAMP := $(RLLIB_VENV)/.installed
 # in the RLlib environment: RLlib itself, and the environments on RLlib's Gymnasium
 RLLIB_TESTS := tests/rllib tests/test_env.py tests/test_vector_env.py tests/test_rollout.py
 
-.PHONY: test test-fast test-rllib rllib demo bench install warm clean
+.PHONY: test test-fast test-rllib rllib lint demo bench install warm clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +32,11 @@ $(STAMP): $(BIN)/python pyproject.toml
 $(CLIENTS_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet "torch==2.13.0" -e ".[test,train,report,ray,clients]"
 	touch $(CLIENTS_STAMP)
+
+# the linters (the [dev] extra, pinned); torch named again to keep the CPU build
+$(LINT_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet "torch==2.13.0" -e ".[test,train,report,ray,dev]"
+	touch $(LINT_STAMP)
 
 $(RLLIB_BIN)/python:
 	$(PYTHON) -m venv $(RLLIB_VENV)
@@ -61,6 +67,13 @@ test: $(CLIENTS_STAMP) $(RLLIB_STAMP)
 # the RLlib tests alone
 test-rllib: $(RLLIB_STAMP)
 	$(RLLIB_BIN)/python -m pytest -q $(RLLIB_TESTS)
+
+# the static checks, as CI runs them (settings in pyproject.toml): ruff, mypy on vrd_gym, and
+# the import contracts of docs/architecture.md (each room imports only the rooms below it)
+lint: $(LINT_STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+	$(BIN)/lint-imports
 
 # the quick tier for development: no slow study, no training
 test-fast: $(STAMP)

@@ -21,13 +21,16 @@
 4. ``import vrd_gym`` + ``gymnasium.make`` + ``reset`` + the first ``step`` in a fresh process
    with a warm compile cache (the first child process warms it); with ``--cold``, also with an
    empty compile cache, and the first ``make_vec`` step after it.
+5. ``render()`` in ``render_mode="rgb_array"``: the seconds per frame against one step of the
+   same environment (ten substeps), both timed on the same landing, frame after step.
 
 Ratios are the lander's steps per second over CartPole's (> 1: the lander is faster). Every
 figure is the best of ``--repeats`` timings, so that background load shows up as little as
 possible, and the timings of the environments compared are taken in turn (CartPole, the lander
 serial, threaded, default, CartPole, ...), so that a slow spell of the machine hits all alike.
 Targets: single ratio >= 1.0 at ten substeps; vector ratio >= 0.5 at N = 1024 (every timing is
-printed); first step < 1 s; under load the default no slower than serial.
+printed); first step < 1 s; under load the default no slower than serial; a frame well under
+10 ms (a 50 fps window's budget per frame is 20 ms).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import tempfile
 import time
 
 import gymnasium as gym
+import numpy as np
 
 import vrd_gym
 from vrd_gym import ENV_ID
@@ -54,6 +58,8 @@ TEN_SUBSTEPS_SIM_DT = 1e-4  # with the default ctrl_dt of 1 ms
 STEADY_WARMUP_STEPS = 1500
 #: The lander's ways of stepping a vector env: name -> its ``parallel`` argument.
 STEPPING = {"serial": False, "threads": True, "default": None}
+#: Frames rendered per timing pass (each after a step of the same landing).
+RENDER_FRAMES = 300
 _COLUMN = {"serial": "serial", "threads": "parallel", "default": "default"}  # result key names
 
 
@@ -172,6 +178,33 @@ def cold_first_step_seconds() -> tuple[float, float]:
     return float(first), float(vector)
 
 
+def render_seconds(frames: int = RENDER_FRAMES, repeats: int = 5) -> dict:
+    """Seconds per ``rgb_array`` frame and per step of the same environment (ten substeps),
+    timed alternately on the same landings (step, frame, step, frame, ...): the best of
+    ``repeats`` passes of ``frames`` each."""
+    env = gym.make(ENV_ID, render_mode="rgb_array", sim_dt=TEN_SUBSTEPS_SIM_DT)
+    env.reset(seed=0)
+    env.render()  # the first frame allocates the canvas
+    action = np.array([0.3, 1.0], np.float32)
+    best_step = best_frame = math.inf
+    for _ in range(repeats):
+        env.reset(seed=0)
+        step_s = frame_s = 0.0
+        for _ in range(frames):
+            t0 = time.perf_counter()
+            _, _, term, trunc, _ = env.step(action)
+            t1 = time.perf_counter()
+            env.render()
+            frame_s += time.perf_counter() - t1
+            step_s += t1 - t0
+            if term or trunc:
+                env.reset()
+        best_step, best_frame = min(best_step, step_s / frames), min(best_frame, frame_s / frames)
+    env.close()
+    return {"frames": frames, "frame_s": best_frame, "step_s": best_step,
+            "frame_over_step": best_frame / best_step}
+
+
 def vector_rows(n: int, repeats: int, steady_warmup: int) -> dict:
     """The vector timings at ``n`` landers: CartPole and each way of stepping, both windows."""
     calls = max(100, 32_000 // n)
@@ -196,7 +229,8 @@ def vector_rows(n: int, repeats: int, steady_warmup: int) -> dict:
 
 def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 256, 1024),
         steady_warmup: int = STEADY_WARMUP_STEPS, first_step_tries: int = 3,
-        loaded_sizes: tuple[int, ...] | None = None, cold: bool = False) -> dict:
+        loaded_sizes: tuple[int, ...] | None = None, cold: bool = False,
+        render_frames: int = RENDER_FRAMES) -> dict:
     out: dict = {
         "gymnasium": gym.__version__,
         "vrd_gym": vrd_gym.__version__,
@@ -220,6 +254,7 @@ def run(steps: int = 100_000, repeats: int = 5, sizes: tuple[int, ...] = (16, 25
     }
     for t in single:
         t.env.close()
+    out["render"] = render_seconds(render_frames, repeats)
     out["steady_warmup_steps"] = steady_warmup
     out["vector"] = {str(n): vector_rows(n, repeats, steady_warmup) for n in sizes}
     loaded = sizes[-1:] if loaded_sizes is None else loaded_sizes
@@ -253,6 +288,10 @@ def _print(res: dict) -> None:
           f"steps/s   ratio {s['ratio_10_substeps']:.2f}")
     print(f"  VRDLander-v0, default (20 substeps) {s['vrd_default_substeps_steps_per_s']:>12,.0f} "
           f"steps/s   ratio {s['ratio_default_substeps']:.2f}")
+    r = res["render"]
+    print(f"\nrender_mode='rgb_array', {r['frames']} frames of a landing: "
+          f"{r['frame_s'] * 1e3:.3f} ms per frame, {r['step_s'] * 1e3:.3f} ms per step "
+          f"(10 substeps): a frame costs {r['frame_over_step']:.1f} steps")
     windows = (("", "from reset (the landers' first episodes end after ~350 steps)"),
                ("steady_", f"steady state, after {res['steady_warmup_steps']} steps "
                            "(episodes ending and resetting)"))

@@ -45,8 +45,12 @@ def test_bench_physics_reports_every_figure(capsys):
 
 @pytest.mark.slow
 def test_bench_env_reports_both_vector_timings(capsys):
-    res = bench_env.run(steps=300, repeats=1, sizes=(16,), steady_warmup=20, first_step_tries=1)
+    res = bench_env.run(steps=300, repeats=1, sizes=(16,), steady_warmup=20, first_step_tries=1,
+                        render_frames=20)
     assert positive(res["single"]["ratio_10_substeps"])
+    render = res["render"]
+    assert render["frames"] == 20 and positive(render["frame_s"]) and positive(render["step_s"])
+    assert render["frame_over_step"] == render["frame_s"] / render["step_s"]
     for name in ("vector", "loaded"):  # idle, and with a busy process
         row = res[name]["16"]
         for prefix in ("", "steady_"):
@@ -60,6 +64,7 @@ def test_bench_env_reports_both_vector_timings(capsys):
     out = capsys.readouterr().out
     assert "steady state, after 20 steps" in out and "ratio threads" in out
     assert "with a busy process" in out
+    assert f"a frame costs {render['frame_over_step']:.1f} steps" in out
     assert f"{res['single']['ratio_10_substeps']:.2f}" in out
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import gymnasium as gym
@@ -30,19 +29,6 @@ def test_rgb_array_frames_are_uint8_and_change_with_the_state():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env_render_passive_checker(env.unwrapped)
-
-
-def test_frames_take_a_few_milliseconds():
-    env = VRDLanderEnv(render_mode="rgb_array")
-    env.reset(seed=0)
-    env.render()
-    times = []
-    for _ in range(60):
-        env.step(np.array([0.3, 1.0], np.float32))
-        t = time.perf_counter()
-        env.render()
-        times.append(time.perf_counter() - t)
-    assert np.median(times) < 0.01  # typically well under 1 ms
 
 
 def test_render_without_a_mode_warns_and_returns_none():

@@ -21,6 +21,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
 from .atomic import atomic_path, check_writable_file
 from .benchmark import cli as benchmark_cli
@@ -44,7 +45,7 @@ __all__ = ["main"]
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a bad value in one line and exits with status 2."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
@@ -256,7 +257,7 @@ def _plot(result, path: str, fmt: str) -> None:
 
 def _planar_params_from_args(args: argparse.Namespace) -> PlanarLanderParams:
     leg = _params_from_args(args)
-    changes = {"leg": leg}
+    changes: dict[str, Any] = {"leg": leg}  # the fields of PlanarLanderParams
     if args.soil is not None:
         changes["soil_model"] = args.soil
     for option, name in _PLANAR_OPTION_FIELDS.items():
@@ -333,7 +334,7 @@ def _simulate_planar(args: argparse.Namespace) -> int:
 
         plot_landing(result, args.plot)
     if args.json:
-        out = m.to_dict()
+        out: dict[str, Any] = m.to_dict()
         out["first_contact"] = result.touchdown.first_contact
         out["params"] = params.to_dict()
         print(json.dumps(json_safe(out), allow_nan=False))
@@ -375,7 +376,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.plot:
         _plot(result, args.plot, fmt)
     if args.json:
-        out = m.to_dict()
+        out: dict[str, Any] = m.to_dict()
         out["params"] = params.to_dict()
         print(json.dumps(json_safe(out), allow_nan=False))
     else:

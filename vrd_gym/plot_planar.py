@@ -52,6 +52,9 @@ def plot_landing(result: PlanarLandingResult, path: str, frames: int = 8) -> Non
     p, m = result.params, result.metrics
     t = result.time
     s = result.states
+    if (t is None or s is None or result.acceleration is None or result.margin is None
+            or result.ground_force is None or result.energy_error is None):
+        raise ValueError("plot_landing needs a landing recorded with record_every")
     fig = plt.figure(figsize=(11, 8.5))
     grid = fig.add_gridspec(4, 2, height_ratios=[1, 1, 1, 1.3])
     ax_a = fig.add_subplot(grid[0, 0])
@@ -95,7 +98,8 @@ def plot_landing(result: PlanarLandingResult, path: str, frames: int = 8) -> Non
         ax_s.plot(*(shape["chassis"] + shift).T, color="C0", lw=1.2)
         ax_s.plot(*(shape["leg1"] + shift).T, color="C3", lw=1.5)
         ax_s.plot(*(shape["legs23"] + shift).T, color="C1", lw=1.5)
-        ax_s.text(*(shape["chassis"][1] + shift + np.array([0.0, 0.05])), f"{t[k]:.2f} s",
+        label_x, label_y = shape["chassis"][1] + shift + np.array([0.0, 0.05])
+        ax_s.text(label_x, label_y, f"{t[k]:.2f} s",
                   fontsize=7, ha="center")
     xs = np.array([-0.4, frames * spacing])
     ground = np.column_stack([xs * math.cos(alpha), -xs * math.sin(alpha)])

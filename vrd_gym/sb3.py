@@ -72,14 +72,15 @@ def _adapter_class() -> type:
             self._actions = actions
 
         def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+            if self._actions is None:
+                raise RuntimeError("step_wait() before step_async()")
             obs, rew, term, trunc, info = self.venv.step(self._actions)
             dones = term | trunc
             infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
             if dones.any():
                 final_obs = info["final_obs"]
                 final_info = info["final_info"]
-                for i in np.flatnonzero(dones):
-                    i = int(i)
+                for i in np.flatnonzero(dones).tolist():
                     d = {k: v[i] for k, v in final_info.items() if not k.startswith("_")}
                     d["terminal_observation"] = final_obs[i]
                     d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])

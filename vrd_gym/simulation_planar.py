@@ -73,7 +73,7 @@ class PlanarLanderBatch:
         self.controls = np.zeros((n, PK.N_CONTROLS))
         self.energy0 = np.zeros(n)
         self.constants = np.zeros((n, N_CONST))
-        self.touchdowns: list[Touchdown] = [None] * n  # type: ignore[list-item]
+        self.touchdowns: list[Touchdown] = [None] * n  # type: ignore[list-item]  # set below
         self._cache: dict[int, tuple] = {}
         for i, p in enumerate(params):
             self.reset_one(i, p)

@@ -202,9 +202,9 @@ def evaluate(
     # the oracles' landings first, one task each; the oracle then replays them
     for policy in policies:
         if isinstance(policy, OraclePolicy):
-            cases = [(sc.config, sc.seed, n_of(policy, sc)) for g in groups
-                     for sc in g.scenarios]
-            _prepare_oracle(policy, cases, env_class, backend, progress)
+            landings = [(sc.config, sc.seed, n_of(policy, sc)) for g in groups
+                        for sc in g.scenarios]
+            _prepare_oracle(policy, landings, env_class, backend, progress)
     # one task per batch of landings of a policy on a case: (policy, case) -> its tasks' slots
     tasks: list[tuple[Any, ...]] = []
     slots: dict[tuple[int, str, str], list[int]] = {}

@@ -66,10 +66,10 @@ def _window_backend() -> str | None:
         pass
     try:
         import matplotlib  # noqa: PLC0415 (optional: only for a window)
-        from matplotlib import rcsetup  # noqa: PLC0415
+        from matplotlib.backends import BackendFilter, backend_registry  # noqa: PLC0415
 
         backend = matplotlib.get_backend()
-        interactive = {b.lower() for b in rcsetup.interactive_bk}
+        interactive = {b.lower() for b in backend_registry.list_builtin(BackendFilter.INTERACTIVE)}
         return "matplotlib" if backend.lower() in interactive else None
     except ImportError:
         return None

@@ -227,6 +227,9 @@ class VRDLanderVectorEnv(VectorEnv):
         elif seed is None:
             super().reset(seed=None)
             seeds = [None] * n
+        elif isinstance(seed, (bool, np.bool_)):
+            raise ValueError(f"seed must be an int, None or {n} seeds (one per sub-environment); "
+                             f"got {seed!r}")
         else:
             seeds = list(seed)
             if len(seeds) != n:
@@ -290,8 +293,8 @@ class VRDLanderVectorEnv(VectorEnv):
             if self._n_finished:
                 obs[skip] = self._last_obs[skip]  # sitting out: the last observation
         elif self._pending_resets and not same_step:
-            for i in np.flatnonzero(skip):
-                self._reset_one(int(i), obs[i], None)
+            for i in np.flatnonzero(skip).tolist():
+                self._reset_one(i, obs[i], None)
         if self._one_thread:
             n_ended, n_bad = S.step_blocks(b.state, b.acc, b.param_rows, b.tables.array, self._f,
                                            a, skip, obs, rew, term, trunc, 0, self._n_blocks)
@@ -304,7 +307,10 @@ class VRDLanderVectorEnv(VectorEnv):
         if self._noise is not None:
             for i in range(n):
                 if not skip[i]:
-                    cfg.add_noise(obs[i], self._rngs[i])
+                    rng = self._rngs[i]
+                    if rng is None:  # (reset() gives every sub-environment its generator)
+                        rng = self._rngs[i] = seeding.np_random(None)[0]
+                    cfg.add_noise(obs[i], rng)
         infos: dict[str, Any] = {}
         done = term | trunc
         self._pending_resets = n_ended
@@ -313,7 +319,7 @@ class VRDLanderVectorEnv(VectorEnv):
             infos = cfg.vector_episode_infos(b, self._f, ended)
             if same_step:
                 final_obs = np.full(n, fill_value=None, dtype=object)
-                for i in ended:
+                for i in ended.tolist():
                     final_obs[i] = obs[i].copy()
                     self._reset_one(int(i), obs[i], None)
                 infos = {"final_obs": final_obs, "_final_obs": done.copy(), "final_info": infos,

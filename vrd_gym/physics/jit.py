@@ -18,7 +18,7 @@ import numba as nb
 try:  # numba's per-function cache (numba >= 0.49 keys entries with ``_index_key``)
     from numba.core.caching import FunctionCache
 except ImportError:  # pragma: no cover (a numba without it: its own cache, file-keyed only)
-    FunctionCache = None
+    FunctionCache = None  # type: ignore[misc, assignment]  # mypy cannot type this fallback
 
 __all__ = ["INLINE", "JIT", "cached_njit", "source_fingerprint"]
 

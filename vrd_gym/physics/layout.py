@@ -23,10 +23,11 @@ class Layout(IntEnum):
         return count
 
 
-def layout_of(name: str, names: Iterable[str]) -> type[IntEnum]:
+def layout_of(name: str, names: Iterable[str]) -> Any:
     """A layout whose members are ``names``, numbered from 0 in their order (for a layout that
-    must follow another declaration, such as the fields of a dataclass)."""
-    return IntEnum(name, [(n, k) for k, n in enumerate(names)])  # type: ignore[misc]
+    must follow another declaration, such as the fields of a dataclass). Typed ``Any``: a type
+    checker cannot see members generated at run time."""
+    return IntEnum(name, [(n, k) for k, n in enumerate(names)])
 
 
 def legacy_names(prefix: str, layout: type[IntEnum]) -> dict[str, IntEnum]:

@@ -228,7 +228,8 @@ def metrics_from_acc(
     metrics_batch(np.ascontiguousarray(acc, dtype=np.float64)[None, :],
                   np.array([float(state0[State.Y])]), drop_constants(params)[None, :],
                   np.array([float(energy0)]), np.array([float(energy_now)]), out)
-    return DropMetrics(**{
+    values: dict[str, Any] = {  # each field's float or bool
         name: bool(x) if name in BOOL_METRICS else float(x)
         for name, x in zip(METRIC_NAMES, out[0].tolist(), strict=True)
-    })
+    }
+    return DropMetrics(**values)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -61,26 +62,27 @@ __all__ = [
     "step_batch",
 ]
 
-_jit = dict(nogil=True, cache=True, error_model="numpy")
+_jit: dict[str, Any] = dict(nogil=True, cache=True, error_model="numpy")
 
 
-def _layout(name: str, names: str, start: int = 0) -> type[IntEnum]:
-    """An IntEnum numbering ``names`` (one string, whitespace-separated) from ``start``."""
+def _layout(name: str, names: str, start: int = 0) -> Any:
+    """An IntEnum numbering ``names`` (one string, whitespace-separated) from ``start``, for a
+    layout whose names are generated (typed Any: a type checker sees no generated member)."""
     return IntEnum(name, names.split(), start=start)
 
 
 #: State row of one lander: q, q', and the depth of the dent each foot left in a plastic soil.
-STATE = _layout("STATE", """
+STATE = IntEnum("STATE", """
     X Y PITCH PHI1 PHI23
     VX VY VPITCH VPHI1 VPHI23
     DENT1 DENT23
-""")
+""", start=0)
 N_STATE = len(STATE)
 #: Index of the rates in the state row (q' = state[V0 : V0 + 5]).
 V0 = int(STATE.VX)
 
 #: Parameter row: the first core's row of the leg (its layout, ``kernel.P_*``) then these.
-PAR = _layout("PAR", """
+PAR = IntEnum("PAR", """
     CHASSIS_MASS COM_HEIGHT PITCH_INERTIA HINGE_RADIUS AXIAL_INERTIA
     SLOPE_SIN SLOPE_COS UNLOADING_STIFFNESS
     CORNER_RADIUS CORNER_BOTTOM CORNER_TOP
@@ -89,11 +91,11 @@ PAR = _layout("PAR", """
 N_PARAMS = K.N_PARAMS + len(PAR)
 
 #: Controls of one lander per step (hinge damping [N m s/rad], ratchet engaged 0/1).
-CONTROL = _layout("CONTROL", "DAMPING1 DAMPING23 RATCHET1 RATCHET23")
+CONTROL = IntEnum("CONTROL", "DAMPING1 DAMPING23 RATCHET1 RATCHET23", start=0)
 N_CONTROLS = len(CONTROL)
 
 #: Accumulator row: running metrics and the energy ledger (docs §7).
-ACC = _layout("ACC", """
+ACC = IntEnum("ACC", """
     T
     PEAK_DEC PEAK_DEC_STROKE PEAK_ACC_MAG PEAK_FN
     INVERTED T_INV N_INV N_MAX_POST N_MIN ED
@@ -102,7 +104,7 @@ ACC = _layout("ACC", """
     CRASHED T_CRASH LIFTOFF
     PITCH_MAX PITCH_RATE_MAX MARGIN_MIN MARGIN_LAST TIPPED T_TIP T_UNSETTLED
     ACC FN FN1 FN23 PULLED1 PULLED23 NONFINITE
-""")
+""", start=0)
 N_ACC = len(ACC)
 
 #: Penetrations below this are rounding, not contact [m]: a touchdown state puts its first foot
@@ -1208,11 +1210,11 @@ def step_batch(state, acc, params, tables, controls, n_substeps: int, dt: float,
 
 
 #: Extra states of the scipy reference after the 12 of STATE: the dissipated energies and E_d.
-REF = _layout("REF", "W_HINGE W_GROUND W_FRICTION W_STOP W_BODY ED", start=N_STATE)
+REF = IntEnum("REF", "W_HINGE W_GROUND W_FRICTION W_STOP W_BODY ED", start=N_STATE)
 N_REF = N_STATE + len(REF)
 #: What :func:`reference_rhs` reports besides the derivative (the payload's normal acceleration
 #: and its magnitude, the largest foot force, the total normal force).
-REF_OUT = _layout("REF_OUT", "ACC_N ACC_MAG FN_MAX FN_TOTAL")
+REF_OUT = IntEnum("REF_OUT", "ACC_N ACC_MAG FN_MAX FN_TOTAL", start=0)
 N_REF_OUT = len(REF_OUT)
 
 

@@ -18,11 +18,13 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 
 from ..params_planar import PlanarLanderParams
 from . import planar_kernel as PK
+from .layout import layout_of
 
 __all__ = [
     "BOOL_METRICS",
@@ -111,7 +113,7 @@ class PlanarMetrics:
 #: The metrics in PlanarMetrics' field order (the columns of :func:`metrics_array`).
 METRIC_NAMES: tuple[str, ...] = tuple(f.name for f in fields(PlanarMetrics))
 #: Column of each metric, generated from the field order.
-METRIC = IntEnum("METRIC", [n.upper() for n in METRIC_NAMES], start=0)
+METRIC = layout_of("METRIC", [n.upper() for n in METRIC_NAMES])
 BOOL_METRICS: frozenset[str] = frozenset(
     f.name for f in fields(PlanarMetrics) if f.type in ("bool", bool))
 N_METRICS = len(METRIC_NAMES)
@@ -120,7 +122,7 @@ N_METRICS = len(METRIC_NAMES)
 CONST = IntEnum("CONST", """
     TOUCHDOWN_TIME TOUCHDOWN_NORMAL_SPEED VERTICAL_SPEED HORIZONTAL_VELOCITY PITCH PITCH_RATE
     BEST_POSSIBLE DROP_HEIGHT N_TOUCHDOWN T_TOUCHDOWN G_NORMAL
-""".split(), start=0)
+""", start=0)
 N_CONST = len(CONST)
 
 
@@ -252,7 +254,8 @@ def metrics_array(acc: np.ndarray, constants: np.ndarray, energy0: np.ndarray,
 
 def metrics_from_row(row: np.ndarray) -> PlanarMetrics:
     """:class:`PlanarMetrics` from one row of :func:`metrics_array`."""
-    return PlanarMetrics(**{
+    values: dict[str, Any] = {  # each field's float or bool
         name: bool(x) if name in BOOL_METRICS else float(x)
         for name, x in zip(METRIC_NAMES, row.tolist(), strict=True)
-    })
+    }
+    return PlanarMetrics(**values)

@@ -74,7 +74,7 @@ def reference_landing(
         vp = x[PK.STATE.VPITCH]
         return sa * (x[PK.STATE.VX] - h * vp * cp) + ca * (x[PK.STATE.VY] - h * vp * sp)
 
-    inversion.direction = 1.0
+    inversion.direction = 1.0  # type: ignore[attr-defined]  # solve_ivp reads it off the event
     sol = solve_ivp(rhs, (0.0, duration_s), x0, method="DOP853", rtol=rtol, atol=atol,
                     dense_output=metrics, events=inversion)
     if sol.status < 0:

@@ -136,7 +136,7 @@ def reference_drop(
     def inversion(t, x):
         return x[_X.VY]
 
-    inversion.direction = 1.0
+    inversion.direction = 1.0  # type: ignore[attr-defined]  # solve_ivp reads it off the event
     sol = solve_ivp(
         rhs,
         (0.0, duration_s),

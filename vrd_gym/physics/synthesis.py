@@ -186,8 +186,8 @@ def _synthesize_cached(
     def reached(alpha, beta):
         return beta[0] - d_beta
 
-    reached.terminal = True
-    reached.direction = 1
+    reached.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads an event's attributes
+    reached.direction = 1  # type: ignore[attr-defined]
     with np.errstate(over="ignore"):  # (a drum of absurd scale: refused by the checks below)
         sol = solve_ivp(
             rhs,

@@ -185,8 +185,9 @@ def _algo_of(model_path: Path, run: Mapping[str, Any]) -> str:
                      "beside it")
 
 
-def _algorithm(module: Any, algo: str) -> type | None:
-    """The class of ``module`` whose name is ``algo`` in any case (``crossq``: ``CrossQ``)."""
+def _algorithm(module: Any, algo: str) -> Any:
+    """The class of ``module`` whose name is ``algo`` in any case (``crossq``: ``CrossQ``), or
+    None (an algorithm class of the optional stable-baselines3 or sb3-contrib)."""
     names = {n.lower(): n for n in dir(module) if isinstance(getattr(module, n), type)}
     return getattr(module, names[algo.lower()]) if algo.lower() in names else None
 
@@ -219,8 +220,9 @@ def load_agent(path: str | Path, name: str | None = None) -> AgentPolicy:
         try:  # sb3-contrib's algorithms (TQC, TRPO, ARS, CrossQ), an optional dependency
             import sb3_contrib  # noqa: PLC0415
         except ImportError:
-            sb3_contrib = None
-        cls = _algorithm(sb3_contrib, algo) if sb3_contrib is not None else None
+            cls = None
+        else:
+            cls = _algorithm(sb3_contrib, algo)
     if cls is None:
         raise ValueError(f"{model_path}: algorithm {algo!r} is not in stable-baselines3 nor "
                          "sb3-contrib")

@@ -289,7 +289,10 @@ def _run_batch(venv: Any, pol: Policy | None, schedule: np.ndarray | None, m: in
                 lengths[i] = k
             finished += int(ended.sum())
             done |= ended
-    return _Batch(infos, batch_params, sums, lengths, actions, hist)  # type: ignore[arg-type]
+    ended_infos = [i for i in infos if i is not None]
+    if len(ended_infos) != m:  # a vector env of another package that gives no final info
+        raise ValueError("the vector environment gave no info at the end of an episode")
+    return _Batch(ended_infos, batch_params, sums, lengths, actions, hist)
 
 
 def join_rollouts(parts: Sequence[Rollout]) -> Rollout:
@@ -304,18 +307,18 @@ def join_rollouts(parts: Sequence[Rollout]) -> Rollout:
                   np.concatenate([p.returns for p in parts]),
                   np.concatenate([p.reward_sums for p in parts]),
                   np.concatenate([p.lengths for p in parts]))
-    actions = [p.actions for p in parts]
-    if all(a is not None for a in actions):
-        steps = max(a.shape[1] for a in actions)  # type: ignore[union-attr]
+    actions = [p.actions for p in parts if p.actions is not None]
+    if len(actions) == len(parts):
+        steps = max(a.shape[1] for a in actions)
         out.actions = np.concatenate([
             np.pad(a, ((0, 0), (0, steps - a.shape[1]), (0, 0)), constant_values=np.nan)
-            for a in actions])  # type: ignore[union-attr]
-    histories = [p.histories for p in parts]
-    if all(h is not None for h in histories):
-        rows = max(len(h["reward"]) for h in histories)  # type: ignore[index]
+            for a in actions])
+    histories = [p.histories for p in parts if p.histories is not None]
+    if len(histories) == len(parts):
+        rows = max(len(h["reward"]) for h in histories)
         out.histories = {key: np.concatenate([
             np.pad(h[key], ((0, rows - len(h[key])), (0, 0)), constant_values=np.nan)
-            for h in histories], axis=1) for key in histories[0]}  # type: ignore[index,union-attr]
+            for h in histories], axis=1) for key in histories[0]}
     return out
 
 
