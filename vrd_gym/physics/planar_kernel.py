@@ -1,4 +1,5 @@
-"""The compiled fixed-step integrator of the planar (3 d.o.f.) lander (derivation: docs/planar_model.md).
+"""The compiled fixed-step integrator of the planar (3 d.o.f.) lander (derivation:
+docs/planar_model.md).
 
 Generalised coordinates ``q = (x, y, psi, varphi_1, varphi_23)``: the centre O of the hinge
 circle in the plane of symmetry (x horizontal towards leg 1, y up) [m], the pitch psi [rad], the
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -60,23 +62,24 @@ __all__ = [
 _cached = cached_njit(laws, layout, K)
 
 
-def _layout(name: str, names: str, start: int = 0) -> type[IntEnum]:
-    """An IntEnum numbering ``names`` (one string, whitespace-separated) from ``start``."""
+def _layout(name: str, names: str, start: int = 0) -> Any:
+    """An IntEnum numbering ``names`` (one string, whitespace-separated) from ``start``, for a
+    layout whose names are generated (typed Any: a type checker sees no generated member)."""
     return IntEnum(name, names.split(), start=start)
 
 
 #: State row of one lander: q, q', and the depth of the dent each foot left in a plastic soil.
-STATE = _layout("STATE", """
+STATE = IntEnum("STATE", """
     X Y PITCH PHI1 PHI23
     VX VY VPITCH VPHI1 VPHI23
     DENT1 DENT23
-""")
+""", start=0)
 N_STATE = len(STATE)
 #: Index of the rates in the state row (q' = state[V0 : V0 + 5]).
 V0 = int(STATE.VX)
 
 #: Parameter row: the first core's row of the leg (its layout, ``kernel.Par``) then these.
-PAR = _layout("PAR", """
+PAR = IntEnum("PAR", """
     CHASSIS_MASS COM_HEIGHT PITCH_INERTIA HINGE_RADIUS AXIAL_INERTIA
     SLOPE_SIN SLOPE_COS UNLOADING_STIFFNESS
     CORNER_RADIUS CORNER_BOTTOM CORNER_TOP
@@ -85,11 +88,11 @@ PAR = _layout("PAR", """
 N_PARAMS = len(Par) + len(PAR)
 
 #: Controls of one lander per step (hinge damping [N m s/rad], ratchet engaged 0/1).
-CONTROL = _layout("CONTROL", "DAMPING1 DAMPING23 RATCHET1 RATCHET23")
+CONTROL = IntEnum("CONTROL", "DAMPING1 DAMPING23 RATCHET1 RATCHET23", start=0)
 N_CONTROLS = len(CONTROL)
 
 #: Accumulator row: running metrics and the energy ledger (docs §7).
-ACC = _layout("ACC", """
+ACC = IntEnum("ACC", """
     T
     PEAK_DEC PEAK_DEC_STROKE PEAK_ACC_MAG PEAK_FN
     INVERTED T_INV N_INV N_MAX_POST N_MIN ED
@@ -98,7 +101,7 @@ ACC = _layout("ACC", """
     CRASHED T_CRASH LIFTOFF
     PITCH_MAX PITCH_RATE_MAX MARGIN_MIN MARGIN_LAST TIPPED T_TIP T_UNSETTLED
     ACC FN FN1 FN23 PULLED1 PULLED23 NONFINITE
-""")
+""", start=0)
 N_ACC = len(ACC)
 
 #: Columns of :func:`geometry_batch`'s observables: the chassis CoM's height above the ground
@@ -319,8 +322,8 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     """Everything of one state the step needs, from scalars only (inlined in the SIMD loop).
 
     ``cst``: (m_c, m_l, a, I_Q, I_ax, I_c, h, r_h, s, m_tot, g, k_gd, c_gd, k_unload, sin a,
-    cos a, Delta beta, k_end, c_end, R_c, z_bottom, z_top, 1/m_tot, tan a). ``mk1``, ``mk2``: the spring torques of
-    leg 1 and of each of legs 2-3; ``ch1``, ``ch2``: their hinge damping.
+    cos a, Delta beta, k_end, c_end, R_c, z_bottom, z_top, 1/m_tot, tan a). ``mk1``, ``mk2``: the
+    spring torques of leg 1 and of each of legs 2-3; ``ch1``, ``ch2``: their hinge damping.
     Returns the mass matrix (lower triangle), the generalised forces without damping, the
     damping matrix (lower triangle), the contact quantities, the generalised forces without the
     contacts, and what the metrics need (the feet along the slope, the legs' CoMs).
@@ -340,8 +343,8 @@ def _dynamics(x, y, vx, vy, vpsi, v1, v2, cp, sp, c1, s1, c2, s2, phi1, phi2, de
     vn2 = vn0 + jnp2 * vpsi + jnt2 * v2
     ff1, fk1, cg1, de1 = _soil(d1, vn1, dent1, kgd, kun, cgd)
     ff2, fk2, cg2, de2 = _soil(d2, vn2, dent2, kgd, kun, cgd)
-    # chassis corners (body points in the plane of symmetry); of each pair of corners (bottom, top) only the lower can touch: the one on the side the
-    # chassis leans towards the ground
+    # chassis corners (body points in the plane of symmetry); of each pair of corners (bottom,
+    # top) only the lower can touch: the one on the side the chassis leans towards the ground
     uc = _lower_corner(cp, sp, sa, ca, rc)
     dc0, jc0, fc0, kc0, cc0 = _corner(x, y, cp, sp, uc, zb, sa, ca, vx, vy, vpsi, kgd, cgd)
     dc1, jc1, fc1, kc1, cc1 = _corner(x, y, cp, sp, uc, zt, sa, ca, vx, vy, vpsi, kgd, cgd)
@@ -865,7 +868,8 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
         sc[R.S1, j] = s1
         sc[R.C2, j] = c2
         sc[R.S2, j] = s2
-        small = abs(psi) <= laws.SINCOS_MAX_ARG and abs(t1) <= laws.SINCOS_MAX_ARG and abs(t2) <= laws.SINCOS_MAX_ARG
+        small = (abs(psi) <= laws.SINCOS_MAX_ARG and abs(t1) <= laws.SINCOS_MAX_ARG
+                 and abs(t2) <= laws.SINCOS_MAX_ARG)
         sc[R.BIG, j] = 0.0 if small else 1.0  # (NaN included)
     inv_dt = 1.0 / dt
     for _ in range(n_substeps):
@@ -1273,11 +1277,11 @@ def step_batch(state, acc, params, tables, controls, n_substeps: int, dt: float,
 
 
 #: Extra states of the scipy reference after the 12 of STATE: the dissipated energies and E_d.
-REF = _layout("REF", "W_HINGE W_GROUND W_FRICTION W_STOP W_BODY ED", start=N_STATE)
+REF = IntEnum("REF", "W_HINGE W_GROUND W_FRICTION W_STOP W_BODY ED", start=N_STATE)
 N_REF = N_STATE + len(REF)
 #: What :func:`reference_rhs` reports besides the derivative (the payload's normal acceleration
 #: and its magnitude, the largest foot force, the total normal force).
-REF_OUT = _layout("REF_OUT", "ACC_N ACC_MAG FN_MAX FN_TOTAL")
+REF_OUT = IntEnum("REF_OUT", "ACC_N ACC_MAG FN_MAX FN_TOTAL", start=0)
 N_REF_OUT = len(REF_OUT)
 
 
