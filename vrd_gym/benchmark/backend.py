@@ -143,7 +143,7 @@ class RayBackend(Backend):
                     runtime_env=self.runtime_env) is not None:
             self._started = True
         # Ray is an optional dependency (the ray extra): imported when a task first runs
-        import ray
+        import ray  # noqa: PLC0415
 
         return ray
 
@@ -190,7 +190,7 @@ class RayBackend(Backend):
     def close(self) -> None:
         if self._started:
             # Ray is an optional dependency (the ray extra), imported when it was started
-            import ray
+            import ray  # noqa: PLC0415
 
             ray.shutdown()
             self._started = False
@@ -209,7 +209,7 @@ def init_ray(address: str | None = None, *, num_cpus: int | None = None,
     ``PYTHONPATH`` (so that they import the same code). Returns the ``ray`` module if this
     call started or connected it, None if it was connected already."""
     # Ray is an optional dependency (the ray extra): imported when it is first needed
-    import ray
+    import ray  # noqa: PLC0415
 
     if ray.is_initialized():
         return None

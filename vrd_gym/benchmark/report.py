@@ -123,7 +123,7 @@ def _table_title(ev: Evaluation, group: str) -> str:
 def _markdown(headers: Sequence[str], rows: Sequence[Sequence[str]],
               align: Sequence[str]) -> list[str]:
     # tabulate is an optional dependency (the report extra)
-    from tabulate import tabulate
+    from tabulate import tabulate  # noqa: PLC0415
 
     text = tabulate([list(r) for r in rows], headers=list(headers), tablefmt="pipe",
                     colalign=tuple(align), disable_numparse=True)
@@ -447,9 +447,9 @@ def headline_markdown(ev: Evaluation) -> list[str]:
 def print_tables(ev: Evaluation, console: Any = None) -> None:
     """One rich table per scenario group, then the comparison of the best agent."""
     # rich is an optional dependency (the plot and report extras)
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
+    from rich.console import Console  # noqa: PLC0415
+    from rich.markup import escape  # noqa: PLC0415
+    from rich.table import Table  # noqa: PLC0415
 
     console = console or Console(width=200)
     for group in ev.groups:
@@ -566,10 +566,10 @@ def write_csv(ev: Evaluation, out: Path) -> list[Path]:
 # ========================================================================== figures ==
 def _plt() -> Any:
     # matplotlib is an optional dependency (the plot extra)
-    import matplotlib
+    import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415
 
     return plt
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..envs import EnvConfig
+from ..envs import AnyEnvConfig, EnvConfig
 from ..params import LanderParams
 from ..policies import Policy, Rollout, join_rollouts, rollout
 from ..policies.episodes import vector_env_class
@@ -131,7 +131,7 @@ class Evaluation:
     def frame(self) -> Any:
         """The results as a tidy pandas DataFrame: one row per policy and group (pandas is an
         optional dependency, the ``report`` extra)."""
-        import pandas as pd
+        import pandas as pd  # noqa: PLC0415
 
         rows = []
         for r in self.results:
@@ -145,7 +145,7 @@ class Evaluation:
     def episodes_frame(self) -> Any:
         """Every episode as a row of a pandas DataFrame: policy, group, case, episode index
         and the records' quantities (:data:`~vrd_gym.benchmark.stats.EPISODE_FIELDS`)."""
-        import pandas as pd
+        import pandas as pd  # noqa: PLC0415
 
         parts = []
         for r in self.results:
@@ -201,11 +201,12 @@ def evaluate(
 
     # the oracles' landings first, one task each; the oracle then replays them
     for policy in policies:
-        cases = [(sc.config, sc.seed, n_of(policy, sc)) for g in groups for sc in g.scenarios]
+        landings = [(sc.config, sc.seed, n_of(policy, sc)) for g in groups
+                    for sc in g.scenarios]
         if isinstance(policy, OraclePolicy):
-            _prepare_oracle(policy, cases, env_class, backend, progress)
+            _prepare_oracle(policy, landings, env_class, backend, progress)
         elif hasattr(policy, "prepare_landings"):  # another environment's oracle
-            policy.prepare_landings(cases, env_class, backend, progress)
+            policy.prepare_landings(landings, env_class, backend, progress)
     # one task per batch of landings of a policy on a case: (policy, case) -> its tasks' slots
     tasks: list[tuple[Any, ...]] = []
     slots: dict[tuple[int, str, str], list[int]] = {}
@@ -255,13 +256,13 @@ def evaluate(
     return ev
 
 
-def _rollout_task(policy: Policy, config: EnvConfig, seed: int, n: int, env_class: type,
+def _rollout_task(policy: Policy, config: AnyEnvConfig, seed: int, n: int, env_class: type,
                   record: bool) -> Rollout:
     """One task of :func:`evaluate`: ``n`` landings of ``policy`` from ``seed`` on."""
     return rollout(policy, config, seed=seed, n_episodes=n, env=env_class, record=record)
 
 
-def _prepare_oracle(policy: OraclePolicy, cases: Sequence[tuple[EnvConfig, int, int]],
+def _prepare_oracle(policy: OraclePolicy, cases: Sequence[tuple[AnyEnvConfig, int, int]],
                     env_class: type, backend: Backend,
                     progress: Callable[[str], None] | None) -> None:
     """Optimise (or load) the oracle's schedules of the landings ``(config, seed, n)`` on
@@ -269,6 +270,9 @@ def _prepare_oracle(policy: OraclePolicy, cases: Sequence[tuple[EnvConfig, int, 
     jobs = []
     for config, seed, n in cases:
         cfg = policy.env_config(config)
+        if not isinstance(cfg, EnvConfig):
+            raise ValueError(f"{policy.name} lands the first lander: config = {cfg!r} must be "
+                             "an EnvConfig")
         jobs += [(p, cfg) for p in _landings(env_class, cfg, seed, n)]
     if progress is not None:
         progress(f"{policy.name}: {len(jobs)} landings")
@@ -277,7 +281,7 @@ def _prepare_oracle(policy: OraclePolicy, cases: Sequence[tuple[EnvConfig, int, 
                                    label=policy.name))
 
 
-def _landings(env_class: type, config: EnvConfig, seed: int, n: int) -> list[Any]:
+def _landings(env_class: type, config: AnyEnvConfig, seed: int, n: int) -> list[Any]:
     """The parameters of the landings ``seed, ..., seed + n - 1`` of a case (the draws of the
     benchmark's episodes)."""
     venv = env_class(n, config=config, parallel=False)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .. import ENV_ID, PLANAR_ENV_ID
-from ..envs import EnvConfig
+from ..envs import AnyEnvConfig, EnvConfig
 from ..envs.planar import PlanarEnvConfig
 from ..params import GRAVITY_PRESETS
 from ..policies.passive import passive_name, planar_passive_name
@@ -67,7 +67,7 @@ class Scenario:
     episode (episode ``i`` is seeded ``seed + i``)."""
 
     name: str
-    config: EnvConfig
+    config: AnyEnvConfig
     seed: int
 
     @property

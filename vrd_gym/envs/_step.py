@@ -100,7 +100,8 @@ class EnvRow(Layout):
     VY0 = auto()  # chassis velocity at the start of the step [m/s] (for the accelerometer)
     DAMPING = auto()  # hinge damping of this step, passive + commanded [N m s/rad] (the kernel's)
     ACTIVE = auto()  # 1 if the lander takes this step (not skipped, action finite)
-    LAG_MEAN = auto()  # the damper's lag: its mean over a step, (tau/ctrl_dt)(1 - e^(-ctrl_dt/tau)); 0: none
+    # the damper's lag: its mean over a step, (tau/ctrl_dt)(1 - e^(-ctrl_dt/tau)); 0: none
+    LAG_MEAN = auto()
     LAG_DECAY = auto()  # e^(-ctrl_dt/tau); 0: no lag
     C_STATE = auto()  # the lagged commanded damping now [N m s/rad]
     DELAY_STEPS = auto()  # steps the ratchet command must be held before the pawl engages

@@ -160,8 +160,9 @@ def metrics_array(acc: np.ndarray, constants: np.ndarray, energy0: np.ndarray,
     """(k, N_METRICS): every PlanarMetrics field of k landers, in field order (flags 0/1).
 
     ``acc`` (k, N_ACC), ``constants`` (k, N_CONST), ``energy0``, ``energy_now`` (kinetic +
-    gravitational + elastic now) and ``plastic`` (the soil's dissipation) (k,) [J], ``final`` (k, N_OBS)
-    the observables of the final state (``planar_kernel.geometry_batch``), ``state`` (k, N_STATE).
+    gravitational + elastic now) and ``plastic`` (the soil's dissipation) (k,) [J], ``final``
+    (k, N_OBS) the observables of the final state (``planar_kernel.geometry_batch``),
+    ``state`` (k, N_STATE).
     """
     a = np.asarray(acc, dtype=float)
     c = np.asarray(constants, dtype=float)

@@ -143,7 +143,8 @@ def reference_landing(
         before = t <= t_inv
         a[A.PEAK_DEC_STROKE] = acc_n[before].max()
         a[A.N_MAX_POST] = max(n_c[~before].max(initial=-np.inf), obs_inv[0, PK.OBS.NC])
-        a[A.LIFTOFF] = float(np.any((obs[~before, PK.OBS.D1] > 0.0) | (obs[~before, PK.OBS.D2] > 0.0)))
+        a[A.LIFTOFF] = float(np.any((obs[~before, PK.OBS.D1] > 0.0)
+                                    | (obs[~before, PK.OBS.D2] > 0.0)))
     else:
         a[A.PEAK_DEC_STROKE] = acc_n.max()
         a[A.ED] = end[PK.REF.ED]

@@ -249,7 +249,6 @@ def load_agent(path: str | Path, name: str | None = None) -> Policy:
                              f"got {type(norm).__name__}")
         norm.training = False
     env_overrides: dict[str, Any] = {}
-    info: dict[str, Any] = {}
     repeat = stack = 1
     description = f"{algo.upper()} ({model_path})"
     if info:
@@ -278,7 +277,7 @@ def load_agent(path: str | Path, name: str | None = None) -> Policy:
             name = folder.parent.name if folder.name == "final" else folder.name
     agent = AgentPolicy(model, norm, name=name, env_overrides=env_overrides,
                         description=description, action_repeat=repeat, frame_stack=stack)
-    residual = info.get("residual") if run.is_file() else None
+    residual = info.get("residual")
     if not residual:
         return agent
     # a correction trained on top of a law (agents.train --residual): the law, then the agent

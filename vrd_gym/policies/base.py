@@ -13,12 +13,13 @@ import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..envs import EnvConfig
+from ..envs import AnyEnvConfig, EnvConfig
+from ..envs.planar import PlanarEnvConfig
 
 __all__ = ["ConstantPolicy", "Policy", "policy_from_entry_point"]
 
@@ -55,7 +56,13 @@ class Policy(ABC):
         agent's observation options); they override the scenario's."""
         return MappingProxyType({})
 
-    def env_config(self, base: EnvConfig) -> EnvConfig:
+    # either lander's configuration: the same class out as in
+    @overload
+    def env_config(self, base: EnvConfig) -> EnvConfig: ...
+    @overload
+    def env_config(self, base: PlanarEnvConfig) -> PlanarEnvConfig: ...
+
+    def env_config(self, base: AnyEnvConfig) -> AnyEnvConfig:
         """The configuration the policy runs in: ``base`` with :attr:`env_overrides` applied."""
         overrides = dict(self.env_overrides)
         return base.replace(**overrides) if overrides else base
@@ -63,7 +70,7 @@ class Policy(ABC):
     def reset(self, n: int = 1) -> None:  # noqa: B027 - a stateless policy needs nothing
         """Start ``n`` new episodes (one per row of the next observation batches)."""
 
-    def plan(self, params: Sequence[Any], config: EnvConfig) -> None:  # noqa: B027
+    def plan(self, params: Sequence[Any], config: AnyEnvConfig) -> None:  # noqa: B027
         """The coming episodes' parameters (one per row) and the configuration they run in;
         called only when :attr:`needs_episode_parameters` is True."""
 

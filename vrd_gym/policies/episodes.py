@@ -37,7 +37,7 @@ from gymnasium.envs.registration import spec as gym_spec
 from gymnasium.vector import AutoresetMode
 from numpy.typing import ArrayLike
 
-from ..envs import EnvConfig, VRDLanderVectorEnv
+from ..envs import AnyEnvConfig, EnvConfig, VRDLanderVectorEnv
 from .base import Policy
 
 __all__ = ["Rollout", "ScenarioLike", "join_rollouts", "rollout", "vector_env_class"]
@@ -48,7 +48,7 @@ class ScenarioLike(Protocol):
     (the benchmark's :class:`~vrd_gym.benchmark.Scenario` is one)."""
 
     @property
-    def config(self) -> EnvConfig: ...
+    def config(self) -> AnyEnvConfig: ...
 
     @property
     def seed(self) -> int: ...
@@ -110,7 +110,7 @@ def vector_env_class(env: str | type | None = None) -> type:
 
 def rollout(
     policy: Policy | ArrayLike,
-    config: EnvConfig | None = None,
+    config: AnyEnvConfig | None = None,
     *,
     params: Any = None,
     scenario: ScenarioLike | None = None,

@@ -244,8 +244,8 @@ class PlanarLevelling(PlanarConstantForce):
 
     Args:
         k_rate: ``k_rate`` [N m s/rad per rad/s]; negative softens the side going down
-            instead (the leg that strikes first gives way) (tuned on the training seeds of ``flat`` and
-            ``slopes``: ``experiments/tune_planar_heuristics.py``).
+            instead (the leg that strikes first gives way) (tuned on the training seeds of
+            ``flat`` and ``slopes``: ``experiments/tune_planar_heuristics.py``).
         lock_on_turn: lock both ratchets when the rotation turns.
         rate_deadband: see above [rad/s].
         stroke_fraction, other arguments: see :class:`PlanarConstantForce`.

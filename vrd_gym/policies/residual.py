@@ -48,7 +48,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol, SupportsFloat, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -76,6 +76,30 @@ DEFAULT_BASE = "vrd_gym.policies.heuristics:ConstantForce"
 
 #: What a correction acts on: the law's action, or the law's parameters.
 MODES: tuple[str, ...] = ("action", "parameter")
+
+
+@runtime_checkable
+class CorrectableLaw(Protocol):
+    """A base law with parameters to correct (``mode="parameter"``): ``correct(x)`` takes
+    ``(n, correction_dim)`` corrections, one row per episode."""
+
+    correction_dim: int
+
+    def correct(self, x: np.ndarray) -> None: ...
+
+
+@runtime_checkable
+class RowResettable(Protocol):
+    """A base law that restarts single rows of its batch (a training batch resets its
+    sub-environments one by one)."""
+
+    def reset_rows(self, rows: np.ndarray | list[int]) -> None: ...
+
+
+def _correctable(base: Policy, dim: int | None) -> CorrectableLaw | None:
+    """``base`` as the law a parameter correction acts on (``dim``, from
+    :func:`correction_dim`, not None), else None (``mode="action"``)."""
+    return base if dim is not None and isinstance(base, CorrectableLaw) else None
 
 
 def residual_scale(scale: float | Sequence[float] | np.ndarray, act_dim: int) -> np.ndarray:
@@ -195,6 +219,7 @@ class ResidualPolicy(Policy):
             raise ValueError("observe_base needs mode='action' (a parameter correction comes "
                              "before the law acts)")
         self.base = base
+        self._law = _correctable(base, self.dim)
         self.correction = correction
         self.scale = residual_scale(scale, self.dim or max(int(np.size(scale)), 1))
         self.observe_base = bool(observe_base)
@@ -213,10 +238,10 @@ class ResidualPolicy(Policy):
         self.correction.reset(n)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        if self.mode == "parameter":
+        if self._law is not None:  # mode "parameter"
             u = np.asarray(self.correction.act(obs), dtype=np.float64)
-            self.base.correct(parameter_correction(u.reshape(-1, self.dim), self.scale,
-                                                   self.deadband))
+            self._law.correct(parameter_correction(u.reshape(-1, self._law.correction_dim),
+                                                   self.scale, self.deadband))
             return np.asarray(self.base.act(obs), dtype=np.float64)
         a_base = np.asarray(self.base.act(obs), dtype=np.float64)
         if self.scale.size not in (1, a_base.shape[-1]):
@@ -227,8 +252,10 @@ class ResidualPolicy(Policy):
         return residual_action(a_base, u, self.scale, self.deadband)
 
 
-def _base_space(space: spaces.Box, act_dim: int) -> spaces.Box:
+def _base_space(space: spaces.Space, act_dim: int) -> spaces.Box:
     """The observation space with the base's action appended (``observe_base``)."""
+    if not isinstance(space, spaces.Box):
+        raise ValueError(f"observe_base needs a Box observation space; got {space!r}")
     low = np.concatenate([space.low, -np.ones(act_dim, np.float32)]).astype(np.float32)
     high = np.concatenate([space.high, np.ones(act_dim, np.float32)]).astype(np.float32)
     return spaces.Box(low, high, dtype=np.float32)
@@ -280,9 +307,12 @@ class ResidualWrapper(gym.Wrapper):
         self.deadband = check_deadband(deadband)
         self.base = make_base(base, base_kwargs)
         _check_config(self.base, getattr(env.unwrapped, "config", None))
+        if not isinstance(env.action_space, spaces.Box):
+            raise ValueError(f"a residual needs a Box action space; got {env.action_space!r}")
         act_dim = int(np.prod(env.action_space.shape))
         self.mode = mode
         self.dim = correction_dim(self.base, mode)
+        self._law = _correctable(self.base, self.dim)
         if observe_base and mode != "action":
             raise ValueError("observe_base needs mode='action'")
         self.scale = residual_scale(scale, self.dim or act_dim)
@@ -306,10 +336,12 @@ class ResidualWrapper(gym.Wrapper):
         self.base.reset(1)
         return self._seen(obs), info
 
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self.mode == "parameter":
+    def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._law is not None:  # mode "parameter"
+            if self._obs is None:
+                raise gym.error.ResetNeeded("call reset before step")
             u = np.asarray(action, dtype=np.float64).reshape(1, -1)
-            self.base.correct(parameter_correction(u, self.scale, self.deadband))
+            self._law.correct(parameter_correction(u, self.scale, self.deadband))
             a = np.asarray(self.base.act(self._obs[None]), dtype=np.float64)[0]
         else:
             a = residual_action(self.base_action, action, self.scale, self.deadband)
@@ -321,6 +353,7 @@ class ResidualWrapper(gym.Wrapper):
 def _vec_wrapper_class() -> type:
     # stable-baselines3 is an optional dependency (the train extra): imported on use only
     from stable_baselines3.common.vec_env import VecEnvWrapper  # noqa: PLC0415
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs  # noqa: PLC0415
 
     class ResidualVecEnv(VecEnvWrapper):
         """A stable-baselines3 ``VecEnv`` commanded through a residual (see
@@ -332,7 +365,11 @@ def _vec_wrapper_class() -> type:
             space = _base_space(venv.observation_space, act_dim) if observe_base else None
             actions = None if dim is None else spaces.Box(-1.0, 1.0, (dim,), np.float32)
             super().__init__(venv, observation_space=space, action_space=actions)
+            if not isinstance(base, RowResettable):
+                raise ValueError(f"base = {base.name!r} cannot restart single rows (no "
+                                 "reset_rows); a residual base must (HeuristicPolicy does)")
             self.base = base
+            self._law = _correctable(base, dim)
             self.scale = scale
             self.observe_base = observe_base
             self.dim = dim
@@ -341,7 +378,9 @@ def _vec_wrapper_class() -> type:
             self._u: np.ndarray | None = None
             self._obs: np.ndarray | None = None
 
-        def _seen(self, obs: np.ndarray) -> np.ndarray:
+        def _seen(self, obs: VecEnvObs) -> np.ndarray:
+            if not isinstance(obs, np.ndarray):
+                raise ValueError(f"a residual needs array observations; got {type(obs).__name__}")
             self._obs = obs
             if self.dim is not None:  # parameter mode: the law acts once corrected
                 return obs
@@ -358,9 +397,12 @@ def _vec_wrapper_class() -> type:
             self._u = np.asarray(actions)
 
         def step_wait(self) -> Any:
-            if self.dim is not None:
-                u = np.asarray(self._u, dtype=np.float64).reshape(self.num_envs, self.dim)
-                self.base.correct(parameter_correction(u, self.scale, self.deadband))
+            if self._u is None or self._obs is None:
+                raise RuntimeError("step_wait needs reset and step_async first")
+            if self._law is not None:  # parameter mode
+                u = np.asarray(self._u, dtype=np.float64).reshape(self.num_envs,
+                                                                   self._law.correction_dim)
+                self._law.correct(parameter_correction(u, self.scale, self.deadband))
                 self.base_action = np.asarray(self.base.act(self._obs), dtype=np.float64)
                 self.venv.step_async(self.base_action)
             else:

@@ -51,7 +51,8 @@ class PlanarRow(Layout):
     NSUB = auto()  # physics substeps per control step
     SIMDT = auto()  # [s]
     CTRLDT = auto()  # [s]
-    LAG_MEAN = auto()  # (tau / ctrl_dt)(1 - exp(-ctrl_dt / tau)): the lag's mean over a step (0: none)
+    # (tau / ctrl_dt)(1 - exp(-ctrl_dt / tau)): the lag's mean over a step (0: none)
+    LAG_MEAN = auto()
     LAG_DECAY = auto()  # exp(-ctrl_dt / tau) (0: no lag)
     DELAY_STEPS = auto()  # control steps the ratchet command must be held before the pawl engages
     C1_STATE = auto()  # the damper's lagged commanded damping now, leg 1 [N m s/rad]
@@ -99,7 +100,8 @@ class PlanarRow(Layout):
 
 
 N_PARAM_OBS = _observation.N_PARAM_OBS
-assert PlanarRow.XPARAM == len(PlanarRow) - 1
+if PlanarRow.XPARAM != len(PlanarRow) - 1:  # the parameter observations fill the row's end
+    raise RuntimeError("PlanarRow.XPARAM must be the row layout's last entry")
 N_F = PlanarRow.XPARAM + N_PARAM_OBS
 _N_GEO = 8
 

@@ -261,7 +261,7 @@ class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Version History
 
     * v0: Initial version.
-    """
+    """  # noqa: E501 (the Markdown tables of the Gymnasium docstring sections: a row cannot wrap)
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 

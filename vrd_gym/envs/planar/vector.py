@@ -163,6 +163,9 @@ class VRDPlanarLanderVectorEnv(VectorEnv):
         elif seed is None:
             super().reset(seed=None)
             seeds = [None] * n
+        elif isinstance(seed, (bool, np.bool_)):
+            raise ValueError(f"seed must be an int, None or {n} seeds (one per "
+                             f"sub-environment); got {seed!r}")
         else:
             seeds = list(seed)
             if len(seeds) != n:
@@ -222,13 +225,16 @@ class VRDPlanarLanderVectorEnv(VectorEnv):
             if self._n_finished:
                 obs[skip] = self._last_obs[skip]
         elif self._pending_resets and not same_step:
-            for i in np.flatnonzero(skip):
-                self._reset_one(int(i), obs[i], None)
+            for k in np.flatnonzero(skip):
+                self._reset_one(int(k), obs[k], None)
         n_ended = self._core.step(a, skip, obs, rew, term, trunc)
         if self._noise is not None:
             for i in range(n):
                 if not skip[i]:
-                    cfg.add_noise(obs[i], self._rngs[i])
+                    rng = self._rngs[i]
+                    if rng is None:  # (reset() gives every sub-environment its generator)
+                        rng = self._rngs[i] = seeding.np_random(None)[0]
+                    cfg.add_noise(obs[i], rng)
         infos: dict[str, Any] = {}
         done = term | trunc
         self._pending_resets = n_ended
@@ -237,9 +243,9 @@ class VRDPlanarLanderVectorEnv(VectorEnv):
             infos = self._vector_infos(ended)
             if same_step:
                 final_obs = np.full(n, fill_value=None, dtype=object)
-                for i in ended:
-                    final_obs[i] = obs[i].copy()
-                    self._reset_one(int(i), obs[i], None)
+                for k in ended:
+                    final_obs[k] = obs[k].copy()
+                    self._reset_one(int(k), obs[k], None)
                 infos = {"final_obs": final_obs, "_final_obs": done.copy(), "final_info": infos,
                          "_final_info": done.copy()}
         if disabled:
@@ -342,7 +348,7 @@ class VRDPlanarLanderVectorEnv(VectorEnv):
         mask[ended] = True
         for key, value in first.items():
             dtype = np.bool_ if isinstance(value, bool) else np.float64
-            arr = np.zeros(n, dtype=dtype)
+            arr: np.ndarray = np.zeros(n, dtype=dtype)
             for i, info in rows.items():
                 arr[i] = info[key]
             out[key] = arr

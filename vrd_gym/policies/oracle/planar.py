@@ -40,11 +40,13 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from ... import PLANAR_ENV_ID
 from ...atomic import atomic_write_text
+from ...envs import AnyEnvConfig
 from ...envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT
 from ...envs.planar import PlanarEnvConfig
 from ...envs.planar.vector import VRDPlanarLanderVectorEnv
@@ -52,6 +54,7 @@ from ...jsonsafe import json_safe
 from ...params_planar import PlanarLanderParams
 from ..base import Policy
 from ..episodes import rollout, vector_env_class
+from ..planar import PlanarHeuristic
 from ..registry import make_policy, policy_names
 from .cache import cache_dir
 from .schedule import hat_weights
@@ -177,8 +180,7 @@ def code_version() -> str:
     global _CODE_VERSION
     if _CODE_VERSION is None:
         # cma and numba: the optimiser (the oracle extra) and the kernel's compiler
-        import cma
-        import numba
+        import cma  # noqa: PLC0415 (optional dependency: the oracle extra)
 
         h = hashlib.sha256()
         for rel in _VERSION_MODULES:
@@ -300,7 +302,7 @@ def planar_base_schedules(params: PlanarLanderParams, config: PlanarEnvConfig | 
     out: list[PlanarBase] = []
     for name in policy_names("heuristics", env_id=PLANAR_ENV_ID):
         h = make_policy(name)
-        if hasattr(h, "c_min"):  # the controller's command range is the environment's
+        if isinstance(h, PlanarHeuristic):  # the controller's command range is the environment's
             h.c_min, h.c_max, h.ctrl_dt = env["c_min"], env["c_max"], env["ctrl_dt"]
         hcfg = h.env_config(cfg)
         if planar_oracle_env(hcfg) != env or \
@@ -308,7 +310,8 @@ def planar_base_schedules(params: PlanarLanderParams, config: PlanarEnvConfig | 
             continue  # a controller of another leg or another setting: not one of this leg's
         run = rollout(h, hcfg, params=params, seed=seed, record_actions=True, parallel=False,
                       env=PLANAR_ENV_ID)
-        assert run.actions is not None
+        if run.actions is None:
+            raise RuntimeError(f"the rollout of {name!r} recorded no actions")
         a = _realised(run.actions[0, : int(run.lengths[0])])
         out.append(PlanarBase(name, a, float(run.returns[0]), run.infos[0]))
     acts = np.stack([np.tile(a, (env["max_episode_steps"], 1)) for _, a in CONSTANT_BASES])
@@ -371,7 +374,7 @@ class PlanarSchedule:
 def _optimise(params: PlanarLanderParams, env: dict[str, Any], seed: int,
               settings: PlanarOracleSettings, key: str) -> PlanarOracleResult:
     # cma is an optional dependency (the oracle extra): imported when an optimisation runs
-    import cma
+    import cma  # noqa: PLC0415
 
     t0 = time.perf_counter()
     cfg = _config(env)
@@ -565,7 +568,10 @@ class PlanarOraclePolicy(Policy):
         for (p, cfg, _), r in zip(jobs, results, strict=True):
             self._known[self._memo(p, planar_oracle_env(cfg))] = r
 
-    def plan(self, params: Sequence[PlanarLanderParams], config: PlanarEnvConfig) -> None:
+    def plan(self, params: Sequence[PlanarLanderParams], config: AnyEnvConfig) -> None:
+        if not isinstance(config, PlanarEnvConfig):
+            raise ValueError(f"{self.name} lands the planar lander: config = {config!r} must be "
+                             "a PlanarEnvConfig")
         config = self.env_config(config)
         env = planar_oracle_env(config)
         missing = [p for p in params if self._memo(p, env) not in self._known]

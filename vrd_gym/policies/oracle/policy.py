@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ...envs import EnvConfig
+from ...envs import AnyEnvConfig, EnvConfig
 from ...envs._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT
 from ...params import SPRING_MODELS, LanderParams
 from ..base import Policy
@@ -77,9 +77,12 @@ class OraclePolicy(Policy):
     def env_overrides(self) -> Mapping[str, Any]:
         return MappingProxyType(dict(self._env))
 
-    def plan(self, params: Sequence[LanderParams], config: EnvConfig) -> None:
+    def plan(self, params: Sequence[LanderParams], config: AnyEnvConfig) -> None:
         """The coming episodes' parameters (one per row of the observation batches) and the
         configuration they run in (the policy's own overrides applied)."""
+        if not isinstance(config, EnvConfig):
+            raise ValueError(f"{self.name} lands the first lander: config = {config!r} must be "
+                             "an EnvConfig")
         config = self.env_config(config)
         self.results = oracle_schedules([(p, config) for p in params], self.settings,
                                         cache=self.cache, progress=self.progress,
