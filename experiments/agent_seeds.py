@@ -26,8 +26,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from vrd_gym.benchmark import against_best_heuristics, evaluate
 from vrd_gym.benchmark.report import _paired_returns
 from vrd_gym.benchmark.stats import iqm_interval, iqm_of_runs

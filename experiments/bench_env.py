@@ -235,13 +235,15 @@ def vector_rows(n: int, repeats: int, steady_warmup: int) -> dict:
 def planar_rows(steps: int, repeats: int, n: int = 1024) -> dict:
     """The planar lander against CartPole: single envs, and vector envs at ``n``."""
     single = [single_timed("CartPole-v1", steps), single_timed(PLANAR_ENV_ID, steps)]
-    cart, planar = (t.steps_per_s(sec) for t, sec in zip(single, interleaved_best(single, repeats)))
+    cart, planar = (t.steps_per_s(sec) for t, sec in zip(single, interleaved_best(single, repeats),
+                                                                  strict=True))
     for t in single:
         t.env.close()
     calls = max(100, 32000 // n)
     vector = [vector_timed("CartPole-v1", n, calls, 0), vector_timed(PLANAR_ENV_ID, n, calls, 0)]
     vcart, vplanar = (t.steps_per_s(sec) for t, sec in zip(vector, interleaved_best(vector,
-                                                                                  repeats)))
+                                                                                  repeats),
+                                                                  strict=True))
     for t in vector:
         t.env.close()
     return {"steps": steps, "cartpole_steps_per_s": cart, "planar_steps_per_s": planar,

@@ -42,7 +42,6 @@ from vrd_gym.simulation import DEFAULT_DURATION_S, DEFAULT_SIM_DT, LanderBatch, 
 from vrd_gym.simulation_planar import (
     DEFAULT_PLANAR_SIM_DT,
     PlanarLanderBatch,
-    simulate_planar_landing,
 )
 
 
@@ -121,7 +120,7 @@ def planar(repeats: int = 5, scale: dict = FULL) -> dict:
     out: dict = {"planar_sim_dt": DEFAULT_PLANAR_SIM_DT}
     sizes = (1, scale["big_n"])
     for spring, friction in PLANAR_CASES:
-        for n, substeps in zip(sizes, scale["planar_substeps"]):
+        for n, substeps in zip(sizes, scale["planar_substeps"], strict=True):
             key = f"planar_{spring}_mu{friction:g}_N{n}"
             ns, ns_third = planar_against_one_third(n, substeps, repeats, spring, friction)
             out[f"{key}_ns_per_lander_substep"] = ns
@@ -154,7 +153,7 @@ def run(repeats: int = 5, with_planar: bool = True, quick: bool = False) -> dict
         "cpu_count": os.cpu_count(),
     }
     for spring in ("vrd", "linear"):
-        for n, substeps in zip((1, big), scale["third_substeps"]):
+        for n, substeps in zip((1, big), scale["third_substeps"], strict=True):
             ns = kernel_ns_per_lander_substep(n, substeps, repeats, spring)
             out[f"{spring}_N{n}_ns_per_lander_substep"] = ns
             out[f"{spring}_N{n}_substeps_per_s"] = 1e9 / ns

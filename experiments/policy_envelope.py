@@ -33,6 +33,7 @@ import numpy as np
 from experiments.stability_envelope import CHARTS, Grid
 from vrd_gym import PLANAR_ENV_ID
 from vrd_gym.atomic import atomic_write_text
+from vrd_gym.benchmark.backend import make_backend
 from vrd_gym.envs.planar import PlanarEnvConfig
 from vrd_gym.params_planar import PlanarLanderParams
 from vrd_gym.policies import Policy, make_policy, rollout
@@ -100,10 +101,10 @@ def policy_envelope(policies: Sequence[Policy], grid: Grid, base: PlanarLanderPa
 def plot(result: dict[str, Any], path: Path) -> None:
     """Every policy's safe region boundary on both charts (a contour at one half)."""
     # matplotlib is an optional dependency (the plot extra)
-    import matplotlib
+    import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=80)
     slopes = np.array(result["grid"]["slopes_deg"])
@@ -169,8 +170,6 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         backend = None
         if args.backend == "ray":
             # Ray is optional (the ray extra); the benchmark's backend runs the optimisations
-            from vrd_gym.benchmark.backend import make_backend
-
             backend = make_backend("ray")
         result = policy_envelope(policies, grid, base, args.seed, backend)
         result["wall_time_s"] = round(time.perf_counter() - t0, 1)
