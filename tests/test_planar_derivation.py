@@ -6,11 +6,14 @@ import math
 import numpy as np
 import pytest
 
-sympy = pytest.importorskip("sympy")
-
 from vrd_gym.params_planar import PlanarLanderParams
+from vrd_gym.physics import kernel as K
 from vrd_gym.physics import planar_derivation as D
 from vrd_gym.physics import planar_kernel as PK
+from vrd_gym.physics.model import TableSet
+from vrd_gym.physics.planar_model import controls_row, pack_planar
+
+sympy = pytest.importorskip("sympy")
 
 
 def _hand(params: PlanarLanderParams, q, u, alpha):
@@ -102,9 +105,6 @@ def test_hand_derivation_matches_sympy(params):
 def test_continuous_accelerations_solve_lagranges_equations():
     """The kernel's q'' of a free flight (no contact) satisfies M q'' + h = G + Q_springs."""
     params = PARAMS[1].replace(slope_deg=0.0)
-    from vrd_gym.physics.model import TableSet
-    from vrd_gym.physics.planar_model import controls_row, pack_planar
-
     tables = TableSet()
     row = pack_planar(params, tables)
     controls = controls_row(0.0, 0.0, False, False)
@@ -115,8 +115,6 @@ def test_continuous_accelerations_solve_lagranges_equations():
     out = np.zeros((1, 11))
     PK.accelerations_batch(st[None, :], row[None, :], tables.array, controls[None, :], 1.0, out)
     s_mass, s_bias, s_grav, _, _ = _symbolic(params, st[:5], st[5:10])
-    from vrd_gym.physics import kernel as K
-
     springs = np.zeros(5)
     springs[3] = -K.spring_torque(st[3], row, tables.array)[0]
     springs[4] = -2 * K.spring_torque(st[4], row, tables.array)[0]

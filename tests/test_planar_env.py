@@ -7,9 +7,14 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.wrappers import RecordVideo
 
 import vrd_gym
+from experiments import random_steps_planar
 from vrd_gym.envs.planar import PLANAR_DOMAINS, PlanarEnvConfig, VRDPlanarLanderEnv
+from vrd_gym.envs.planar.vector import VRDPlanarLanderVectorEnv
+from vrd_gym.envs.render import display_available
 
 PASSIVE = np.full(4, -1.0, np.float32)
 
@@ -79,10 +84,6 @@ def test_bad_arguments_are_one_line_value_errors():
 @pytest.mark.parametrize("kwargs", [{}, {"domain": "slopes", "observe_params": True},
                                     {"domain": "small-body", "render_mode": "rgb_array"}])
 def test_gymnasium_check_env_warnings_as_errors(kwargs):
-    from gymnasium.utils.env_checker import check_env
-
-    from vrd_gym.envs.render import display_available
-
     env = gym.make(vrd_gym.PLANAR_ENV_ID, **kwargs)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -91,16 +92,12 @@ def test_gymnasium_check_env_warnings_as_errors(kwargs):
 
 
 def test_random_steps_script_smoke():
-    from experiments import random_steps_planar as script
-
-    assert script.main(["--steps", "5000", "--envs", "8"]) == 0
-    assert script.extreme_domain("slopes")["slope_deg"] == {"choices": [-15.0, 15.0]}
+    assert random_steps_planar.main(["--steps", "5000", "--envs", "8"]) == 0
+    assert random_steps_planar.extreme_domain("slopes")["slope_deg"] == {"choices": [-15.0, 15.0]}
 
 
 @pytest.mark.slow
 def test_return_is_minus_the_weighted_metrics_over_many_random_episodes():
-    from vrd_gym.envs.planar.vector import VRDPlanarLanderVectorEnv
-
     for domain in PLANAR_DOMAINS:
         envs = VRDPlanarLanderVectorEnv(16, domain=domain, max_episode_steps=400)
         rng = np.random.default_rng(5)
@@ -122,7 +119,6 @@ def test_return_is_minus_the_weighted_metrics_over_many_random_episodes():
 
 def test_render_rgb_array_and_record_video(tmp_path):
     pytest.importorskip("moviepy")
-    from gymnasium.wrappers import RecordVideo
 
     env = gym.make(vrd_gym.PLANAR_ENV_ID, render_mode="rgb_array", domain="slopes",
                    max_episode_steps=40)

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from experiments import policy_envelope
 from vrd_gym import PLANAR_ENV_ID
 from vrd_gym.benchmark import evaluate
 from vrd_gym.benchmark.report import headroom, headroom_statement, to_json
@@ -150,9 +151,7 @@ def test_planar_suite_runs_with_scores_and_headroom(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_policy_envelope_smoke(tmp_path) -> None:
-    from experiments.policy_envelope import main
-
-    res = main(["--grid", "2", "--out", str(tmp_path), "--policies",
+    res = policy_envelope.main(["--grid", "2", "--out", str(tmp_path), "--policies",
                 "planar-passive-vrd,planar-constant-force", "--json"])
     assert set(res["policies"]) == {"planar-passive-vrd", "planar-constant-force"}
     for row in res["policies"].values():
@@ -160,5 +159,5 @@ def test_policy_envelope_smoke(tmp_path) -> None:
             assert np.array(row[chart]["safe"]).shape == (2, 2)
             assert row[chart]["area"] >= 0.0
     assert (tmp_path / "policy_envelope.png").is_file()
-    assert main(["--grid", "2", "--out", str(tmp_path), "--policies",
+    assert policy_envelope.main(["--grid", "2", "--out", str(tmp_path), "--policies",
                  "planar-passive-vrd,planar-constant-force", "--json"]) == res  # cached

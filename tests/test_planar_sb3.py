@@ -14,10 +14,10 @@ from vrd_gym.envs.planar import VRDPlanarLanderEnv
 sb3 = pytest.importorskip("stable_baselines3")
 pytestmark = pytest.mark.optional
 
-from stable_baselines3.common.env_checker import check_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.env_checker import check_env  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv  # noqa: E402
 
-from vrd_gym.sb3 import make_planar_vec_env
+from vrd_gym.sb3 import make_planar_vec_env  # noqa: E402
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"observe_params": True, "domain": "slopes"},
@@ -45,7 +45,7 @@ def test_adapter_is_bitwise_dummy_vec_env_of_single_envs():
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
         np.testing.assert_array_equal(d1, d2)
-        for a, b in zip(i1, i2):
+        for a, b in zip(i1, i2, strict=True):
             if "terminal_observation" in b:
                 ends += 1
                 np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])

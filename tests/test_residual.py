@@ -25,7 +25,9 @@ from vrd_gym.policies.residual import (
     parameter_correction,
     residual_action,
     residual_scale,
+    residual_vec_env,
 )
+from vrd_gym.sb3 import make_vec_env
 
 CONFIG = EnvConfig(domain="table5", drop_height=(0.1, 1.0))
 
@@ -135,8 +137,6 @@ def test_the_training_wrapper_gives_the_policys_landings():
     """A batched training environment commanded through the residual, sub-environments
     resetting one by one, gives every episode the return ResidualPolicy gives that landing."""
     pytest.importorskip("stable_baselines3")
-    from vrd_gym.policies.residual import residual_vec_env
-    from vrd_gym.sb3 import make_vec_env
 
     for observe_base in (False, True):
         n = 4

@@ -14,18 +14,21 @@ import yaml
 from vrd_gym import ENV_ID
 from vrd_gym.benchmark import SUITE, evaluate
 from vrd_gym.cli import main
-from vrd_gym.policies import AgentPolicy, load_agent, rollout
+from vrd_gym.envs import EnvConfig
+from vrd_gym.policies import AgentPolicy, ResidualPolicy, load_agent, make_policy, rollout
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # the agents package lives at the repository root
     sys.path.insert(0, str(ROOT))
 
+from agents.distil import KnownMassTeacher, distil  # noqa: E402
 from agents.train import (  # noqa: E402
     TrainConfig,
     algorithm_class,
     load_hyperparams,
     parse_env_kwargs,
     prepare,
+    residual_spec,
     train,
 )
 
@@ -33,9 +36,6 @@ HYPERPARAMS = ROOT / "agents" / "hyperparams"
 
 
 def test_the_residual_yaml_names_its_law_inside_the_frame_skip():
-    sys.path.insert(0, str(ROOT))
-    from agents.train import load_hyperparams, prepare, residual_spec
-
     parts = prepare(load_hyperparams(HYPERPARAMS / "ppo-residual.yml"))
     assert parts["action_repeat"] == 4 and parts["frame_stack"] == 4
     assert parts["residual"]["base"] == "vrd_gym.policies.heuristics:ConstantForce"
@@ -141,11 +141,8 @@ def test_train_save_load_evaluate(tmp_path, algo, capsys):
 def test_a_residual_agent_trains_and_the_benchmark_reproduces_its_evaluation(tmp_path):
     """agents.train --residual: the saved folder loads as the law plus the correction, and a
     rollout of it on the periodic evaluation's landings gives the last evaluation's return."""
-    sys.path.insert(0, str(ROOT))
-    from agents.train import EVAL_SEED, main
-
-    from vrd_gym.envs import EnvConfig
-    from vrd_gym.policies import ResidualPolicy, load_agent, rollout
+    # local: the module-level name main is vrd_gym.cli's
+    from agents.train import EVAL_SEED, main  # noqa: PLC0415
 
     out = tmp_path / "final"
     assert main(["--algo", "ppo", "--config", str(_small_config(tmp_path, "ppo")),
@@ -181,12 +178,6 @@ def test_algorithms_by_name():
 @pytest.mark.training
 @pytest.mark.optional
 def test_dagger_distils_the_teacher_into_a_loadable_residual(tmp_path):
-    sys.path.insert(0, str(ROOT))
-    from agents.distil import KnownMassTeacher, distil
-
-    from vrd_gym.envs import EnvConfig
-    from vrd_gym.policies import ResidualPolicy, load_agent, make_policy, rollout
-
     data = yaml.safe_load((HYPERPARAMS / "ppo-residual.yml").read_text())
     data[ENV_ID]["n_envs"] = 4
     config = tmp_path / "ppo-residual.yml"
