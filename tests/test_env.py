@@ -190,7 +190,9 @@ def test_crash_terminates_with_the_crash_penalty():
 def test_truncation_carries_the_metrics():
     env = gym.make(ENV_ID, max_episode_steps=30)  # the wrapper's limit only ...
     _, info, _, trunc = run_episode(env, lambda o: np.zeros(2, np.float32), seed=0)
-    assert trunc and info == {}  # ... cuts the episode without the metrics (documented)
+    # ... cuts the episode without the metrics (documented); rl-zoo3's patch of TimeLimit, once
+    # imported (the training tests do), adds its own "TimeLimit.truncated"
+    assert trunc and {k for k in info if k != "TimeLimit.truncated"} == set()
     env = VRDLanderEnv(max_episode_steps=30)
     rewards, info, term, trunc = run_episode(env, lambda o: np.zeros(2, np.float32), seed=0)
     assert trunc and not term and len(rewards) == 30
