@@ -49,9 +49,11 @@ import numpy as np
 import yaml
 
 import vrd_gym
-from vrd_gym import ENV_ID
+from vrd_gym import ENV_ID, PLANAR_ENV_ID
 from vrd_gym.benchmark import episode_records, summarise
+from vrd_gym.benchmark.stats import planar_episode_records
 from vrd_gym.envs import EnvConfig
+from vrd_gym.envs.planar import PlanarEnvConfig
 from vrd_gym.jsonsafe import json_safe
 from vrd_gym.policies import (
     REGISTRY,
@@ -65,13 +67,28 @@ from vrd_gym.policies import (
 from vrd_gym.policies import policy_names as registered_policies
 from vrd_gym.policies.agent import AGENT_ENV_KEYS
 from vrd_gym.policies.residual import DEFAULT_BASE, make_base, residual_scale, residual_vec_env
-from vrd_gym.sb3 import make_vec_env
+from vrd_gym.sb3 import make_planar_vec_env, make_vec_env
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 #: The algorithms with a hyperparameter file here (any other takes a file of its own).
 ALGOS = ("ppo", "sac")
 #: The evaluation during training uses seeds from here on, apart from the benchmark's.
 EVAL_SEED = 900_000
+
+
+#: What training needs of each environment: its configuration class, its batched
+#: stable-baselines3 adapter and the per-episode records of its last-step infos.
+ENVIRONMENTS: dict[str, tuple[type, Callable[..., Any], Callable[..., Any]]] = {
+    ENV_ID: (EnvConfig, make_vec_env, episode_records),
+    PLANAR_ENV_ID: (PlanarEnvConfig, make_planar_vec_env, planar_episode_records),
+}
+
+
+def environment(env_id: str) -> tuple[type, Callable[..., Any], Callable[..., Any]]:
+    """``(config class, make_vec_env, records)`` of ``env_id``; ValueError for another id."""
+    if env_id not in ENVIRONMENTS:
+        raise ValueError(f"env_id = {env_id!r} is not one of {', '.join(ENVIRONMENTS)}")
+    return ENVIRONMENTS[env_id]
 
 
 # ------------------------------------------------------------------- hyperparameters --
@@ -282,19 +299,20 @@ def _cpu_time_s() -> float:
 
 
 def reference_scores(eval_kwargs: dict[str, Any], n_episodes: int,
-                     names: Sequence[str] | None = None) -> dict[str, float]:
+                     names: Sequence[str] | None = None,
+                     env_id: str = ENV_ID) -> dict[str, float]:
     """The mean return of the heuristics of the training leg (or of ``names``) on the
     periodic evaluation's landings (seeds from :data:`EVAL_SEED`): the bar of the learning
     curve."""
-    config = EnvConfig(**eval_kwargs)
+    config = environment(env_id)[0](**eval_kwargs)
     spring = config.kwargs.get("spring", "vrd")
     if names is None:
-        names = [n for n in registered_policies("heuristics")
+        names = [n for n in registered_policies("heuristics", env_id)
                  if make_policy(n).env_overrides.get("spring", "vrd") == spring]
     out = {}
     for name in names:
         policy = make_policy(name)
-        run = rollout(policy, config, n_episodes=n_episodes, seed=EVAL_SEED)
+        run = rollout(policy, config, n_episodes=n_episodes, seed=EVAL_SEED, env=env_id)
         out[name] = float(np.mean(run.returns))
     return out
 
@@ -303,10 +321,12 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
                       log_path: Path, verbose: int, action_repeat: int, frame_stack: int,
                       rows: list[dict[str, float]], elapsed_s: float,
                       on_evaluation: OnEvaluation | None, replay_buffer: bool,
-                      residual: dict[str, Any] | None = None, cpu_s: float = 0.0) -> Any:
+                      residual: dict[str, Any] | None = None, cpu_s: float = 0.0,
+                      env_id: str = ENV_ID) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415
 
-    eval_config = EnvConfig(**eval_kwargs)
+    config_class, _, records = environment(env_id)
+    eval_config = config_class(**eval_kwargs)
     t0 = time.perf_counter() - elapsed_s  # a resumed run's clock goes on
     cpu0 = _cpu_time_s() - cpu_s
 
@@ -338,8 +358,9 @@ def _metrics_callback(eval_kwargs: dict[str, Any], n_episodes: int, eval_freq: i
             agent = AgentPolicy(self.model, self.model.get_vec_normalize_env(),
                                 action_repeat=action_repeat, frame_stack=frame_stack)
             policy = _with_residual(agent, residual)
-            run = rollout(policy, eval_config, n_episodes=n_episodes, seed=EVAL_SEED)
-            m = summarise(episode_records(run.infos, policy.env_config(eval_config)))
+            run = rollout(policy, eval_config, n_episodes=n_episodes, seed=EVAL_SEED,
+                          env=env_id)
+            m = summarise(records(run.infos, policy.env_config(eval_config)))
             buf = self.model.ep_info_buffer
             train_return = (sum(e["r"] for e in buf) / len(buf)) if buf else float("nan")
             row = {"timesteps": self.num_timesteps, "time_s": time.perf_counter() - t0,
@@ -406,7 +427,9 @@ class TrainConfig:
     decisions (defaults: 20 evaluations and 4 checkpoints per run); ``eval_episodes`` seeded
     landings of the training domain each (seeds from :data:`EVAL_SEED`). ``residual``
     (:func:`residual_spec`; default: the YAML's ``ResidualWrapper`` entry, if any) trains a
-    bounded correction on top of a law instead of a policy of its own.
+    bounded correction on top of a law instead of a policy of its own. ``env_id``: the
+    environment trained on (:data:`ENVIRONMENTS`: the lander, or the planar lander
+    ``vrd_gym/VRDPlanarLander-v0``); the hyperparameter file's entry of that id is read.
     """
 
     algo: str
@@ -428,6 +451,7 @@ class TrainConfig:
     verbose: int = 0
     command: str | None = None
     residual: dict[str, Any] | None = None
+    env_id: str = ENV_ID
 
     def resolved_hyperparams(self) -> dict[str, Any]:
         """The rl-zoo3 entry with the overrides applied (a copy)."""
@@ -438,7 +462,7 @@ class TrainConfig:
             if not Path(path).is_file():
                 raise ValueError(f"no hyperparameters for algo {self.algo!r}: {path} does not "
                                  "exist (give a hyperparameter file)")
-            raw = load_hyperparams(path)
+            raw = load_hyperparams(path, self.env_id)
         raw.update(self.overrides)
         return raw
 
@@ -509,6 +533,7 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
     cfg = config
     algo = cfg.algo.lower()
     cls = algorithm_class(algo)
+    config_class, make_env, _ = environment(cfg.env_id)
     if cfg.eval_episodes < 1:
         raise ValueError(f"eval_episodes = {cfg.eval_episodes!r} must be at least 1")
     raw = cfg.resolved_hyperparams()
@@ -522,7 +547,7 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
             raise ValueError(f"n_envs = {cfg.n_envs!r} must be at least 1")
         hp["n_envs"] = int(cfg.n_envs)
     kwargs = {**hp["env_kwargs"], **(cfg.env_kwargs or {})}
-    EnvConfig(**kwargs)  # a bad environment argument fails here, before anything is built
+    config_class(**kwargs)  # a bad environment argument fails here, before anything is built
     residual = cfg.residual
     if residual is None and hp["residual"] is not None:
         given = dict(hp["residual"])
@@ -541,7 +566,7 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
     out = Path(cfg.out) if cfg.out is not None else run_dir / "final"
     out.mkdir(parents=True, exist_ok=True)
 
-    venv = make_vec_env(hp["n_envs"], seed=seed, **kwargs)
+    venv = make_env(hp["n_envs"], seed=seed, **kwargs)
     if residual:  # the law at every control step: inside the frame skip
         venv = residual_vec_env(venv, residual["entry_point"], base_kwargs=residual["kwargs"],
                                 scale=residual["scale"], observe_base=residual["observe_base"],
@@ -579,7 +604,8 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
     callbacks = [
         _metrics_callback(kwargs, cfg.eval_episodes, eval_every, run_dir / "evaluations.csv",
                           cfg.verbose, hp["action_repeat"], hp["frame_stack"], rows, elapsed,
-                          on_evaluation, cfg.checkpoint_replay_buffer, residual, cpu_done),
+                          on_evaluation, cfg.checkpoint_replay_buffer, residual, cpu_done,
+                          cfg.env_id),
         # CheckpointCallback counts calls (one per step of all n_envs landers).
         CheckpointCallback(max(ckpt_every // hp["n_envs"], 1), str(run_dir / "checkpoints"),
                            name_prefix=algo, save_vecnormalize=True),
@@ -590,7 +616,7 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
     wall = elapsed + time.perf_counter() - t0
     cpu = cpu_done + _cpu_time_s() - c0
     # the bar, on the same landings (after the clock: not part of the training's cost)
-    references = reference_scores(kwargs, cfg.eval_episodes)
+    references = reference_scores(kwargs, cfg.eval_episodes, env_id=cfg.env_id)
 
     model.save(out / "model.zip")
     norm = model.get_vec_normalize_env()
@@ -599,7 +625,7 @@ def train(config: TrainConfig, *, on_evaluation: OnEvaluation | None = None,
     (out / "evaluations.csv").write_text((run_dir / "evaluations.csv").read_text())
     info = {
         "algo": algo,
-        "env_id": ENV_ID,
+        "env_id": cfg.env_id,
         "command": cfg.command or f"python -m agents.train --algo {algo} --seed {seed}",
         "seed": seed,
         "timesteps": int(model.num_timesteps),
@@ -737,13 +763,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "policy of its own")
     parser.add_argument("--residual-scale", type=float, nargs="+", metavar="S",
                         help="the correction's bound: one number or one per action component "
-                             "(damping, ratchet; default 1.0 0.0 with --residual)")
+                             "(damping, ratchet; default 1.0 0.0 with --residual, per leg "
+                             "group on the planar lander)")
     parser.add_argument("--observe-base", action="store_true",
                         help="with --residual: the agent also sees the law's action")
     parser.add_argument("--residual-mode", choices=("action", "parameter"), default=None,
                         help="with --residual: the correction is added to the law's action "
                              "(default) or corrects the law's parameters (constant-force: the "
                              "mass it assumes)")
+    parser.add_argument("--env-id", default=ENV_ID, choices=tuple(ENVIRONMENTS),
+                        help=f"the environment (default {ENV_ID}; the YAML's entry of this id)")
     parser.add_argument("-v", "--verbose", type=int, default=1)
     args = parser.parse_args(argv)
     try:
@@ -755,7 +784,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.residual is not None:
         try:
             mode = args.residual_mode or "action"
-            default = [1.0, 0.0] if mode == "action" else [0.75]
+            default = ([1.0, 0.0] * (2 if args.env_id == PLANAR_ENV_ID else 1)
+                       if mode == "action" else [0.75])
             residual = residual_spec(args.residual, args.residual_scale or default,
                                      args.observe_base, mode=mode)
         except ValueError as exc:
@@ -769,7 +799,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                          out=args.out, log_dir=args.log_dir, eval_freq=args.eval_freq,
                          eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
                          progress_bar=not args.no_progress, tensorboard=not args.no_tensorboard,
-                         verbose=args.verbose, command=command, residual=residual)
+                         verbose=args.verbose, command=command, residual=residual,
+                         env_id=args.env_id)
     try:
         result = train(config)
     except ValueError as exc:

@@ -178,3 +178,33 @@ def test_the_single_environment_wrapper_gives_the_policys_landing():
                             observe_base=True)
     again = rollout(policy, CONFIG, n_episodes=1, seed=3)
     assert again.returns[0] == pytest.approx(info["episode_return"], abs=1e-9)
+
+
+@pytest.mark.parametrize("name", ["planar-constant-force", "planar-levelling"])
+def test_a_planar_law_restarts_one_row_as_a_new_controller(name):
+    """reset_rows on the planar laws (a residual's base in a training batch): the restarted
+    row acts as a fresh controller does on the same observations, the other row goes on."""
+    from vrd_gym.envs.planar import PlanarEnvConfig
+    from vrd_gym.envs.planar.vector import VRDPlanarLanderVectorEnv
+    from vrd_gym.policies import make_policy
+
+    venv = VRDPlanarLanderVectorEnv(2, config=PlanarEnvConfig(domain="slopes"))
+    o, _ = venv.reset(seed=3)
+    driver = make_policy(name)
+    driver.reset(2)
+    obs = []
+    for _ in range(300):  # through the touchdowns: the latches set
+        obs.append(o)
+        o, *_ = venv.step(driver.act(o))
+    venv.close()
+    law, fresh = make_policy(name), make_policy(name)
+    law.reset(2)
+    for o in obs[:150]:
+        law.act(o)
+    assert law.latched.any() or law.compressed.any()  # there is state to forget
+    law.reset_rows([1])
+    fresh.reset(2)
+    for o in obs[150:]:
+        np.testing.assert_array_equal(law.act(o)[1], fresh.act(np.stack([o[1], o[1]]))[1])
+    with pytest.raises(ValueError, match="rows"):
+        law.reset_rows([2])

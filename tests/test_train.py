@@ -276,3 +276,60 @@ def test_rl_zoo3_trains_with_the_yaml(tmp_path):
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert done.returncode == 0, done.stderr[-2000:]
     assert list(tmp_path.glob("ppo/*/vrd_gym-VRDLander-v0.zip"))
+
+
+def test_the_planar_residual_yaml_names_its_law_inside_the_frame_skip():
+    sys.path.insert(0, str(ROOT))
+    from agents.train import load_hyperparams, prepare
+
+    from vrd_gym import PLANAR_ENV_ID
+    from vrd_gym.envs.planar import PlanarEnvConfig
+
+    hp = prepare(load_hyperparams(HYPERPARAMS / "ppo-planar-residual.yml", PLANAR_ENV_ID))
+    assert hp["action_repeat"] == 4 and hp["frame_stack"] == 4
+    assert hp["residual"]["base"] == "vrd_gym.policies.planar:PlanarLevelling"
+    assert hp["residual"]["scale"] == [1.0, 0.0, 1.0, 0.0]
+    PlanarEnvConfig(**hp["env_kwargs"])  # a valid planar domain
+    with pytest.raises(ValueError, match="no hyperparameters"):
+        load_hyperparams(HYPERPARAMS / "ppo-planar-residual.yml", ENV_ID)
+
+
+def test_an_unknown_env_id_is_one_clear_error():
+    sys.path.insert(0, str(ROOT))
+    from agents.train import TrainConfig, train
+
+    with pytest.raises(ValueError, match="env_id = 'nope'"):
+        train(TrainConfig("ppo", env_id="nope"))
+
+
+@pytest.mark.training
+@pytest.mark.optional
+def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
+    """agents.train --env-id vrd_gym/VRDPlanarLander-v0 with the planar residual file: the
+    saved folder loads as planar-levelling plus the correction, and a rollout of it on the
+    periodic evaluation's landings gives the last evaluation's return."""
+    sys.path.insert(0, str(ROOT))
+    from agents.train import EVAL_SEED, main
+
+    from vrd_gym import PLANAR_ENV_ID
+    from vrd_gym.envs.planar import PlanarEnvConfig
+    from vrd_gym.policies import ResidualPolicy, load_agent, rollout
+
+    data = yaml.safe_load((HYPERPARAMS / "ppo-planar-residual.yml").read_text())
+    data[PLANAR_ENV_ID].update(n_envs=4, n_steps=128, batch_size=256)
+    config = tmp_path / "planar.yml"
+    config.write_text(yaml.safe_dump(data))
+    out = tmp_path / "final"
+    assert main(["--algo", "ppo", "--env-id", PLANAR_ENV_ID, "--config", str(config),
+                 "--timesteps", "512", "--eval-freq", "512", "--eval-episodes", "2",
+                 "--out", str(out), "--log-dir", str(tmp_path / "runs"), "--no-progress",
+                 "--no-tensorboard", "-v", "0"]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["env_id"] == PLANAR_ENV_ID and run["timesteps"] >= 512
+    assert run["residual"]["scale"] == [1.0, 0.0, 1.0, 0.0]
+    assert set(run["eval"]["heuristics"]) == {"planar-constant-force", "planar-levelling"}
+    agent = load_agent(out, name="tiny-planar")
+    assert isinstance(agent, ResidualPolicy) and agent.base.name == "planar-levelling"
+    again = rollout(agent, PlanarEnvConfig(**run["env_kwargs"]), n_episodes=2, seed=EVAL_SEED,
+                    env=PLANAR_ENV_ID)
+    assert again.returns.mean() == pytest.approx(run["final_eval"]["return_mean"], abs=1e-12)

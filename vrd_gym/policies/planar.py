@@ -119,6 +119,21 @@ class PlanarHeuristic(Policy):
         self.compressed = np.zeros((self.n, 2), dtype=np.bool_)
         self.prev_pitch_rate = np.zeros(self.n)
 
+    def _rows(self, rows: np.ndarray | list[int]) -> np.ndarray:
+        idx = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n):
+            raise ValueError(f"rows = {rows!r} must index the {self.n} episodes of the batch")
+        return idx
+
+    def reset_rows(self, rows: np.ndarray | list[int]) -> None:
+        """Start a new episode in the given rows only (the others go on): a vector environment
+        that resets its sub-environments one by one (training a residual) keeps one
+        controller."""
+        idx = self._rows(rows)
+        self.latched[idx] = False
+        self.compressed[idx] = False
+        self.prev_pitch_rate[idx] = 0.0
+
     def damping_to_action(self, c_cmd: np.ndarray) -> np.ndarray:
         """The action component of a commanded damping [N m s/rad] (clipped to the range)."""
         c = np.clip(c_cmd, self.c_min, self.c_max)
@@ -271,6 +286,12 @@ class PlanarLevelling(PlanarConstantForce):
         super().reset(n)
         self.rate_sign = np.zeros(self.n)  # the rotation's sign since the first compression
         self.turned = np.zeros(self.n, dtype=np.bool_)
+
+    def reset_rows(self, rows: np.ndarray | list[int]) -> None:
+        super().reset_rows(rows)
+        idx = self._rows(rows)
+        self.rate_sign[idx] = 0.0
+        self.turned[idx] = False
 
     def _rate(self, m: dict[str, np.ndarray]) -> np.ndarray:
         r = m["pitch_rate"]

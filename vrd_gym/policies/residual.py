@@ -243,7 +243,8 @@ def _check_config(base: Policy, config: Any) -> None:
     for key, wanted in base.env_overrides.items():
         have = config.arguments.get(key)
         if key == "spring" and have is None:  # the domain's own spring
-            have = config.domain.fixed_params.spring_model
+            fixed = config.domain.fixed_params  # (the planar lander's: its leg's)
+            have = getattr(fixed, "spring_model", None) or fixed.leg.spring_model
         if have is not None and have != wanted:
             differ[key] = have
     if differ:
