@@ -3,6 +3,7 @@ leg, per group, and the interquartile mean over the seeds.
 
     python -m experiments.agent_seeds VARIANT=RUN_DIR[,RUN_DIR...] [VARIANT=...]
                                       [--episodes 200] [--out results/agent_seeds]
+                                      [--env vrd|planar] [--suite GROUP[,GROUP...]]
 
 Each run (a folder of ``python -m agents.train`` or ``python -m agents.distil``) is evaluated
 with the heuristics on the benchmark's groups (:mod:`vrd_gym.benchmark`). Per run and group:
@@ -28,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from vrd_gym.benchmark import against_best_heuristics, evaluate
+from vrd_gym.benchmark import SUITES, against_best_heuristics, evaluate
 from vrd_gym.benchmark.report import _paired_returns
 from vrd_gym.benchmark.stats import iqm_interval, iqm_of_runs
 from vrd_gym.jsonsafe import json_safe
@@ -49,9 +50,12 @@ def _variants(specs: Sequence[str]) -> dict[str, list[Path]]:
     return out
 
 
-def run(variants: dict[str, list[Path]], episodes: int = 200) -> dict[str, Any]:
-    """Evaluate every run; returns the per-run rows and the per-variant IQM rows."""
-    policies = resolve_policies("heuristics", None)
+def run(variants: dict[str, list[Path]], episodes: int = 200, env: str = "vrd",
+        groups: str = "all") -> dict[str, Any]:
+    """Evaluate every run on the suite ``env``'s ``groups``; returns the per-run rows and the
+    per-variant IQM rows."""
+    suite = SUITES[env]
+    policies = resolve_policies("heuristics", None, suite.env_id)
     names: dict[str, tuple[str, Path, float]] = {}
     for variant, paths in variants.items():
         for p in paths:
@@ -59,7 +63,7 @@ def run(variants: dict[str, list[Path]], episodes: int = 200) -> dict[str, Any]:
             name = f"{variant}/seed{info['seed']}"
             policies.append(load_agent(p, name=name))
             names[name] = (variant, p, float(info["final_eval"]["return_mean"]))
-    ev = evaluate(policies, episodes=episodes,
+    ev = evaluate(policies, suite.resolve(groups), suite=suite, episodes=episodes,
                   progress=lambda msg: print(f"  {msg}", file=sys.stderr))
     rows = against_best_heuristics(ev)
     for r in rows:
@@ -115,7 +119,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=200, metavar="N")
     parser.add_argument("--out", type=Path, default=Path("results") / "agent_seeds",
                         metavar="DIR")
+    parser.add_argument("--env", choices=tuple(SUITES), default="vrd",
+                        help="the benchmark suite (default vrd)")
+    parser.add_argument("--suite", default="all", metavar="GROUP[,GROUP...]",
+                        help="the suite's groups (default all)")
     args = parser.parse_args(argv)
+    try:
+        SUITES[args.env].resolve(args.suite)
+    except ValueError as exc:
+        parser.error(str(exc))
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1; got {args.episodes}")
     try:
@@ -125,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import torch  # noqa: PLC0415 - the agents' dependency, loaded with them
 
     torch.set_num_threads(1)
-    result = run(variants, args.episodes)
+    result = run(variants, args.episodes, args.env, args.suite)
     lines = markdown(result)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "seeds.md").write_text("\n".join(lines) + "\n")

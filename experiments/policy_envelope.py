@@ -2,6 +2,7 @@
 
     python -m experiments.policy_envelope [--out results/policy_envelope] [--grid 5]
         [--policies planar-passive-vrd,planar-constant-force,planar-levelling,planar-oracle]
+        (names, or trained agents' folders)
         [--figure docs/figures/policy_envelope.png] [--backend ray] [--json] [--no-cache]
 
 The physics issue's envelope (:mod:`experiments.stability_envelope`: slope x horizontal
@@ -35,7 +36,7 @@ from vrd_gym import PLANAR_ENV_ID
 from vrd_gym.atomic import atomic_write_text
 from vrd_gym.envs.planar import PlanarEnvConfig
 from vrd_gym.params_planar import PlanarLanderParams
-from vrd_gym.policies import Policy, make_policy, rollout
+from vrd_gym.policies import Policy, resolve_policies, rollout
 from vrd_gym.policies.oracle.planar import (
     PlanarOraclePolicy,
     PlanarOracleSettings,
@@ -129,6 +130,10 @@ def plot(result: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def _model_file(path: Path) -> Path:
+    return path / "model.zip" if path.is_dir() else path
+
+
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m experiments.policy_envelope",
                                  description=__doc__.splitlines()[0])
@@ -146,8 +151,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if args.grid < 2:
         ap.error(f"--grid: must be at least 2; got {args.grid}")
     names = [n.strip() for n in args.policies.split(",") if n.strip()]
-    try:
-        policies = [make_policy(n) for n in names]
+    try:  # registered names, or trained agents' folders (agents.train --env-id ...planar)
+        policies = resolve_policies(names, env_id=PLANAR_ENV_ID)
     except ValueError as exc:
         ap.error(f"--policies: {exc}")
     for p in policies:
@@ -157,7 +162,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 p.cache = False
     grid = Grid.regular(args.grid, args.grid, args.grid)
     base = base_params()
-    settings = {"grid": args.grid, "policies": names, "seed": args.seed,
+    # a trained agent's folder is keyed by its model's bytes (a retrained one is a new key)
+    models = {n: hashlib.sha256(_model_file(Path(n)).read_bytes()).hexdigest()[:16]
+              for n in names if _model_file(Path(n)).is_file()}
+    settings = {"grid": args.grid, "policies": names, "models": models, "seed": args.seed,
                 "base": base.to_dict(), "code": code_version()}
     key = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()) \
         .hexdigest()[:16]

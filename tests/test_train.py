@@ -333,3 +333,14 @@ def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
     again = rollout(agent, PlanarEnvConfig(**run["env_kwargs"]), n_episodes=2, seed=EVAL_SEED,
                     env=PLANAR_ENV_ID)
     assert again.returns.mean() == pytest.approx(run["final_eval"]["return_mean"], abs=1e-12)
+    # the seeds' study and the envelope take the planar agent's folder
+    from experiments.agent_seeds import run as seeds_run
+    from experiments.policy_envelope import main as envelope
+
+    res = seeds_run({"tiny": [out]}, episodes=2, env="planar", groups="slopes")
+    [row] = res["rows"]
+    assert row["scenario"] == "slopes" and row["heuristic"].startswith("planar-")
+    assert np.isfinite(row["difference"]) and res["picks"] == {"tiny": "tiny/seed0"}
+    env = envelope(["--grid", "2", "--out", str(tmp_path / "env"), "--policies",
+                    f"planar-passive-vrd,{out}", "--json"])
+    assert list(env["policies"]) == ["planar-passive-vrd", tmp_path.name]  # RUN/final: RUN
