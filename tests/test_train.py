@@ -344,3 +344,18 @@ def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
     env = envelope(["--grid", "2", "--out", str(tmp_path / "env"), "--policies",
                     f"planar-passive-vrd,{out}", "--json"])
     assert list(env["policies"]) == ["planar-passive-vrd", tmp_path.name]  # RUN/final: RUN
+
+
+def test_shipped_agents_are_found_for_their_own_environment(tmp_path):
+    """An agents folder holding a lander agent (no env_id in run.json: the lander's) and a
+    planar one: each environment's evaluation finds its own only."""
+    from vrd_gym import PLANAR_ENV_ID
+    from vrd_gym.policies.agent import shipped_agents
+
+    for name, info in {"lander": {}, "planar": {"env_id": PLANAR_ENV_ID}}.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "model.zip").write_bytes(b"x")
+        (tmp_path / name / "run.json").write_text(json.dumps(info))
+    assert list(shipped_agents(tmp_path)) == ["lander", "planar"]
+    assert list(shipped_agents(tmp_path, ENV_ID)) == ["lander"]
+    assert list(shipped_agents(tmp_path, PLANAR_ENV_ID)) == ["planar"]

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import ENV_ID as _LANDER_ENV_ID
 from .base import Policy
 from .residual import ResidualPolicy, make_base
 
@@ -247,7 +248,6 @@ def load_agent(path: str | Path, name: str | None = None) -> Policy:
                              f"got {type(norm).__name__}")
         norm.training = False
     env_overrides: dict[str, Any] = {}
-    info: dict[str, Any] = {}
     repeat = stack = 1
     description = f"{algo.upper()} ({model_path})"
     if info:
@@ -276,7 +276,7 @@ def load_agent(path: str | Path, name: str | None = None) -> Policy:
             name = folder.parent.name if folder.name == "final" else folder.name
     agent = AgentPolicy(model, norm, name=name, env_overrides=env_overrides,
                         description=description, action_repeat=repeat, frame_stack=stack)
-    residual = info.get("residual") if run.is_file() else None
+    residual = info.get("residual")
     if not residual:
         return agent
     # a correction trained on top of a law (agents.train --residual): the law, then the agent
@@ -290,11 +290,18 @@ def load_agent(path: str | Path, name: str | None = None) -> Policy:
                                       f"on {residual.get('base', base.name)}")
 
 
-def shipped_agents(agents_dir: str | Path | None = DEFAULT_AGENTS_DIR) -> dict[str, Path]:
-    """The agents of ``agents_dir``: each sub-folder holding a ``model.zip``, by folder name."""
+def shipped_agents(agents_dir: str | Path | None = DEFAULT_AGENTS_DIR,
+                   env_id: str | None = None) -> dict[str, Path]:
+    """The agents of ``agents_dir``: each sub-folder holding a ``model.zip``, by folder name;
+    with ``env_id``, those trained on that environment only (``run.json``'s ``env_id``; a
+    folder without one is the lander's, ``vrd_gym/VRDLander-v0``)."""
     if agents_dir is None:
         return {}
     d = Path(agents_dir)
     if not d.is_dir():
         return {}
-    return {sub.name: sub for sub in sorted(d.iterdir()) if (sub / "model.zip").is_file()}
+    found = {sub.name: sub for sub in sorted(d.iterdir()) if (sub / "model.zip").is_file()}
+    if env_id is None:
+        return found
+    return {name: sub for name, sub in found.items()
+            if _run_info(sub / "model.zip").get("env_id", _LANDER_ENV_ID) == env_id}

@@ -106,7 +106,7 @@ def resolve_policies(spec: str | Sequence[str],
     names = [n for n in names if n]
     if not names:
         raise ValueError("no policy given")
-    agents = shipped_agents(agents_dir)
+    agents = shipped_agents(agents_dir, env_id)  # the agents trained on this environment
     out: list[Policy] = []
     seen: set[str] = set()
 
