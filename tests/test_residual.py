@@ -10,6 +10,8 @@ import pytest
 
 from vrd_gym import ENV_ID
 from vrd_gym.envs import EnvConfig, VRDLanderVectorEnv
+from vrd_gym.envs.planar import PlanarEnvConfig
+from vrd_gym.envs.planar.vector import VRDPlanarLanderVectorEnv
 from vrd_gym.policies import (
     ConstantForce,
     ConstantPolicy,
@@ -184,9 +186,6 @@ def test_the_single_environment_wrapper_gives_the_policys_landing():
 def test_a_planar_law_restarts_one_row_as_a_new_controller(name):
     """reset_rows on the planar laws (a residual's base in a training batch): the restarted
     row acts as a fresh controller does on the same observations, the other row goes on."""
-    from vrd_gym.envs.planar import PlanarEnvConfig
-    from vrd_gym.envs.planar.vector import VRDPlanarLanderVectorEnv
-    from vrd_gym.policies import make_policy
 
     venv = VRDPlanarLanderVectorEnv(2, config=PlanarEnvConfig(domain="slopes"))
     o, _ = venv.reset(seed=3)

@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 import yaml
 
-from vrd_gym import ENV_ID
+from vrd_gym import ENV_ID, PLANAR_ENV_ID
 from vrd_gym.benchmark import SUITE, evaluate
 from vrd_gym.cli import main
 from vrd_gym.envs import EnvConfig
+from vrd_gym.envs.planar import PlanarEnvConfig
 from vrd_gym.policies import AgentPolicy, ResidualPolicy, load_agent, make_policy, rollout
+from vrd_gym.policies.agent import shipped_agents
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # the agents package lives at the repository root
@@ -23,6 +25,7 @@ if str(ROOT) not in sys.path:  # the agents package lives at the repository root
 
 from agents.distil import KnownMassTeacher, distil  # noqa: E402
 from agents.train import (  # noqa: E402
+    EVAL_SEED,
     TrainConfig,
     algorithm_class,
     load_hyperparams,
@@ -31,6 +34,8 @@ from agents.train import (  # noqa: E402
     residual_spec,
     train,
 )
+from experiments.agent_seeds import run as seeds_run  # noqa: E402
+from experiments.policy_envelope import main as envelope  # noqa: E402
 
 HYPERPARAMS = ROOT / "agents" / "hyperparams"
 
@@ -262,12 +267,6 @@ def test_rl_zoo3_trains_with_the_yaml(tmp_path):
 
 
 def test_the_planar_residual_yaml_names_its_law_inside_the_frame_skip():
-    sys.path.insert(0, str(ROOT))
-    from agents.train import load_hyperparams, prepare
-
-    from vrd_gym import PLANAR_ENV_ID
-    from vrd_gym.envs.planar import PlanarEnvConfig
-
     hp = prepare(load_hyperparams(HYPERPARAMS / "ppo-planar-residual.yml", PLANAR_ENV_ID))
     assert hp["action_repeat"] == 4 and hp["frame_stack"] == 4
     assert hp["residual"]["base"] == "vrd_gym.policies.planar:PlanarLevelling"
@@ -278,9 +277,6 @@ def test_the_planar_residual_yaml_names_its_law_inside_the_frame_skip():
 
 
 def test_an_unknown_env_id_is_one_clear_error():
-    sys.path.insert(0, str(ROOT))
-    from agents.train import TrainConfig, train
-
     with pytest.raises(ValueError, match="env_id = 'nope'"):
         train(TrainConfig("ppo", env_id="nope"))
 
@@ -291,12 +287,7 @@ def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
     """agents.train --env-id vrd_gym/VRDPlanarLander-v0 with the planar residual file: the
     saved folder loads as planar-levelling plus the correction, and a rollout of it on the
     periodic evaluation's landings gives the last evaluation's return."""
-    sys.path.insert(0, str(ROOT))
-    from agents.train import EVAL_SEED, main
-
-    from vrd_gym import PLANAR_ENV_ID
-    from vrd_gym.envs.planar import PlanarEnvConfig
-    from vrd_gym.policies import ResidualPolicy, load_agent, rollout
+    from agents.train import main  # noqa: PLC0415 - the module's own main is vrd_gym.cli's
 
     data = yaml.safe_load((HYPERPARAMS / "ppo-planar-residual.yml").read_text())
     data[PLANAR_ENV_ID].update(n_envs=4, n_steps=128, batch_size=256)
@@ -317,9 +308,6 @@ def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
                     env=PLANAR_ENV_ID)
     assert again.returns.mean() == pytest.approx(run["final_eval"]["return_mean"], abs=1e-12)
     # the seeds' study and the envelope take the planar agent's folder
-    from experiments.agent_seeds import run as seeds_run
-    from experiments.policy_envelope import main as envelope
-
     res = seeds_run({"tiny": [out]}, episodes=2, env="planar", groups="slopes")
     [row] = res["rows"]
     assert row["scenario"] == "slopes" and row["heuristic"].startswith("planar-")
@@ -332,9 +320,6 @@ def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
 def test_shipped_agents_are_found_for_their_own_environment(tmp_path):
     """An agents folder holding a lander agent (no env_id in run.json: the lander's) and a
     planar one: each environment's evaluation finds its own only."""
-    from vrd_gym import PLANAR_ENV_ID
-    from vrd_gym.policies.agent import shipped_agents
-
     for name, info in {"lander": {}, "planar": {"env_id": PLANAR_ENV_ID}}.items():
         (tmp_path / name).mkdir()
         (tmp_path / name / "model.zip").write_bytes(b"x")
