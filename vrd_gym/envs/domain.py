@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -179,51 +179,67 @@ def _require_drop(p: LanderParams, where: str) -> None:
         )
 
 
-class Domain:
-    """A validated domain over a base :class:`LanderParams` (see the module docstring).
+class _DomainBase:
+    """What the landers' domains share: the named domain or mapping, the overrides on top of it,
+    the corners checked when the domain is built, the draws of :meth:`sample` and the repr.
 
-    ``spec`` is a name of :data:`DOMAINS` or a mapping; ``overrides`` (a mapping of the same
-    form, e.g. from the environment's ``spring``, ``damped``, ``drop_height`` arguments) is
-    applied on top of it. Every value, and both ends of every range, is checked against
-    LanderParams' own validation when the domain is built, so that a bad domain fails at once
-    with a ValueError naming the argument, never in the middle of training.
+    A lander's domain names its parameter class, its named domains, its fields in draw order and
+    how a mapping is parsed (``_parse``), a change applied (``_make``) and a drop required
+    (``_require_drop``).
     """
 
-    def __init__(
-        self,
-        spec: DomainSpec = "nominal",
-        base: LanderParams | None = None,
-        overrides: Mapping[str, Any] | None = None,
-        where: str = "domain",
-    ):
+    _named: ClassVar[Mapping[str, Mapping[str, Any]]]
+    _params_class: ClassVar[type]
+    _field_order: ClassVar[tuple[str, ...]]
+    #: What a domain may be besides a name (the error of an unknown name ends with it).
+    _spec_help: ClassVar[str]
+    #: What the error of a bad ``params`` says the parameters must be.
+    _params_help: ClassVar[str]
+
+    def __init__(self, spec: DomainSpec, base: Any, overrides: Mapping[str, Any] | None,
+                 where: str):
         if isinstance(spec, str):
-            if spec not in DOMAINS:
+            if spec not in self._named:
                 raise ValueError(
-                    f"{where} = {spec!r} is not a named domain; valid: {', '.join(DOMAINS)} "
-                    "or a mapping of LanderParams fields to values, (low, high) ranges or lists"
+                    f"{where} = {spec!r} is not a named domain; valid: {', '.join(self._named)} "
+                    f"or {self._spec_help}"
                 )
             self.name = spec
-            spec = DOMAINS[spec]
+            spec = self._named[spec]
         else:
             self.name = "custom"
-        self.base = LanderParams() if base is None else base
-        if not isinstance(self.base, LanderParams):
-            raise ValueError(f"params must be a LanderParams; got {type(self.base).__name__}")
-        entries = _parse(spec, where)
+        self.base = self._params_class() if base is None else base
+        if not isinstance(self.base, self._params_class):
+            raise ValueError(f"params must be {self._params_help}; got "
+                             f"{type(self.base).__name__}")
+        entries = self._parse(spec, where)
         if overrides:
-            extra = _parse(overrides, where)
+            extra = self._parse(overrides, where)
             if "drop_height_m" in extra:
                 entries.pop("touchdown_velocity_m_s", None)
             if "touchdown_velocity_m_s" in extra:
                 entries.pop("drop_height_m", None)
             entries.update(extra)
-        self.entries: dict[str, _Entry] = {n: entries[n] for n in _FIELD_ORDER if n in entries}
+        self.entries: dict[str, _Entry] = {n: entries[n] for n in self._field_order
+                                           if n in entries}
         self._check(where)
+
+    @staticmethod
+    def _parse(spec: Mapping[str, Any], where: str) -> dict[str, _Entry]:
+        raise NotImplementedError
+
+    @staticmethod
+    def _make(base: Any, changes: dict[str, Any], where: str) -> Any:
+        raise NotImplementedError
+
+    @staticmethod
+    def _require_drop(p: Any, where: str) -> None:
+        raise NotImplementedError
 
     def _check(self, where: str) -> None:
         fixed = {n: e.value for n, e in self.entries.items() if e.kind == "fixed"}
         self._fixed_base = self._make(self.base, fixed, where)
-        self._corners: list[tuple[str, LanderParams]] = [("", self._fixed_base)]
+        self._corners: list[tuple[str, Any]] = [("", self._fixed_base)]
         for name, entry in self.entries.items():
             if entry.kind == "fixed":
                 continue
@@ -232,42 +248,12 @@ class Domain:
                 self._corners.append((label, self._make(self._fixed_base, {name: value},
                                                         f"{where}[{name!r}]")))
 
-    def corners(self) -> list[tuple[str, LanderParams]]:
-        """The parameters checked when the domain was built: ``("", fixed parameters)`` and,
-        for each drawn parameter, its extreme values on the fixed ones (labelled)."""
-        return list(self._corners)
-
-    @staticmethod
-    def _make(base: LanderParams, changes: dict[str, Any], where: str) -> LanderParams:
-        if "drop_height_m" in changes and "touchdown_velocity_m_s" not in changes:
-            changes = {**changes, "touchdown_velocity_m_s": None}
-        try:
-            p = base.replace(**changes)
-        except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
-        _require_drop(p, where)
-        return p
-
     @property
     def random_parameters(self) -> tuple[str, ...]:
         """The parameters drawn at every reset."""
         return tuple(n for n, e in self.entries.items() if e.kind != "fixed")
 
-    @property
-    def fixed_params(self) -> LanderParams:
-        """The base parameters with every fixed entry applied."""
-        return self._fixed_base
-
-    def sample(
-        self, rng: np.random.Generator, options: Mapping[str, Any] | None = None
-    ) -> LanderParams:
-        """Draw one episode's parameters; ``options`` (reset options) fix or redraw some.
-
-        ``options`` may hold ``"params"`` (a complete LanderParams to start from instead of the
-        domain) and any LanderParams field with a value, range or list as in a domain. The
-        domain's own draws are always made, so the generator advances the same way with or
-        without options.
-        """
+    def _sample(self, rng: np.random.Generator, options: Mapping[str, Any] | None) -> Any:
         changes: dict[str, Any] = {}
         for name, entry in self.entries.items():
             if entry.kind != "fixed":
@@ -277,15 +263,14 @@ class Domain:
         if opts:
             given = opts.pop("params", None)
             if given is not None:
-                if not isinstance(given, LanderParams):
-                    raise ValueError(
-                        f"options['params'] must be a LanderParams; got {type(given).__name__}"
-                    )
-                _require_drop(given, "options['params']")
+                if not isinstance(given, self._params_class):
+                    raise ValueError(f"options['params'] must be a "
+                                     f"{self._params_class.__name__}; got {type(given).__name__}")
+                self._require_drop(given, "options['params']")
                 base = given
                 changes = {}
             if opts:
-                for name, entry in _parse(opts, "options").items():
+                for name, entry in self._parse(opts, "options").items():
                     changes[name] = entry.draw(rng)
                     if name == "drop_height_m":
                         changes.pop("touchdown_velocity_m_s", None)
@@ -305,4 +290,66 @@ class Domain:
                 parts.append(f"{name}={list(e.choices)!r}")
             else:
                 parts.append(f"{name}={e.value!r}")
-        return f"Domain({self.name}: {', '.join(parts) or 'Table 2'})"
+        return f"{type(self).__name__}({self.name}: {', '.join(parts) or 'Table 2'})"
+
+
+class Domain(_DomainBase):
+    """A validated domain over a base :class:`LanderParams` (see the module docstring).
+
+    ``spec`` is a name of :data:`DOMAINS` or a mapping; ``overrides`` (a mapping of the same
+    form, e.g. from the environment's ``spring``, ``damped``, ``drop_height`` arguments) is
+    applied on top of it. Every value, and both ends of every range, is checked against
+    LanderParams' own validation when the domain is built, so that a bad domain fails at once
+    with a ValueError naming the argument, never in the middle of training.
+    """
+
+    _named = DOMAINS
+    _params_class = LanderParams
+    _field_order = _FIELD_ORDER
+    _spec_help = "a mapping of LanderParams fields to values, (low, high) ranges or lists"
+    _params_help = "a LanderParams"
+    _parse = staticmethod(_parse)
+    _require_drop = staticmethod(_require_drop)
+
+    def __init__(
+        self,
+        spec: DomainSpec = "nominal",
+        base: LanderParams | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        where: str = "domain",
+    ):
+        super().__init__(spec, base, overrides, where)
+
+    def corners(self) -> list[tuple[str, LanderParams]]:
+        """The parameters checked when the domain was built: ``("", fixed parameters)`` and,
+        for each drawn parameter, its extreme values on the fixed ones (labelled)."""
+        return list(self._corners)
+
+    @staticmethod
+    def _make(base: LanderParams, changes: dict[str, Any], where: str) -> LanderParams:
+        if "drop_height_m" in changes and "touchdown_velocity_m_s" not in changes:
+            changes = {**changes, "touchdown_velocity_m_s": None}
+        try:
+            p = base.replace(**changes)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        _require_drop(p, where)
+        return p
+
+    @property
+    def fixed_params(self) -> LanderParams:
+        """The base parameters with every fixed entry applied."""
+        return self._fixed_base
+
+    def sample(
+        self, rng: np.random.Generator, options: Mapping[str, Any] | None = None
+    ) -> LanderParams:
+        """Draw one episode's parameters; ``options`` (reset options) fix or redraw some.
+
+        ``options`` may hold ``"params"`` (a complete LanderParams to start from instead of the
+        domain) and any LanderParams field with a value, range or list as in a domain. The
+        domain's own draws are always made, so the generator advances the same way with or
+        without options.
+        """
+        p: LanderParams = self._sample(rng, options)
+        return p

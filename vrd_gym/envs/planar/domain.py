@@ -25,7 +25,7 @@ import numpy as np
 
 from ...params import LanderParams
 from ...params_planar import SOIL_MODELS, PlanarLanderParams
-from ..domain import TABLE5_RANGES, DomainSpec, _convert, _Entry, reset_options
+from ..domain import TABLE5_RANGES, DomainSpec, _convert, _DomainBase, _Entry
 
 __all__ = [
     "LEG_FIELDS",
@@ -142,7 +142,7 @@ def _require_drop(p: PlanarLanderParams, where: str) -> None:
             f"v^2/(2 Y), which needs one: valid range of {name} (0, ...]")
 
 
-class PlanarDomain:
+class PlanarDomain(_DomainBase):
     """A validated domain over a base :class:`PlanarLanderParams` (see the module docstring).
 
     The interface of :class:`vrd_gym.envs.Domain`: ``entries``, ``corners()``,
@@ -152,41 +152,18 @@ class PlanarDomain:
     reaches the ground from above).
     """
 
+    _named = PLANAR_DOMAINS
+    _params_class = PlanarLanderParams
+    _field_order = _FIELD_ORDER
+    _spec_help = ("a mapping of LanderParams / PlanarLanderParams fields to values, (low, high) "
+                  "ranges or {'choices': [...]}")
+    _params_help = "a PlanarLanderParams or None"
+    _parse = staticmethod(_parse)
+    _require_drop = staticmethod(_require_drop)
+
     def __init__(self, spec: DomainSpec = "nominal", base: PlanarLanderParams | None = None,
                  overrides: Mapping[str, Any] | None = None, where: str = "domain"):
-        if isinstance(spec, str):
-            if spec not in PLANAR_DOMAINS:
-                raise ValueError(
-                    f"{where} = {spec!r} is not a named domain; valid: "
-                    f"{', '.join(PLANAR_DOMAINS)} or a mapping of LanderParams / "
-                    "PlanarLanderParams fields to values, (low, high) ranges or {'choices': [...]}")
-            self.name = spec
-            spec = PLANAR_DOMAINS[spec]
-        else:
-            self.name = "custom"
-        self.base = PlanarLanderParams() if base is None else base
-        if not isinstance(self.base, PlanarLanderParams):
-            raise ValueError(f"params must be a PlanarLanderParams or None; got "
-                             f"{type(self.base).__name__}")
-        entries = _parse(spec, where)
-        if overrides:
-            extra = _parse(overrides, where)
-            if "drop_height_m" in extra:
-                entries.pop("touchdown_velocity_m_s", None)
-            if "touchdown_velocity_m_s" in extra:
-                entries.pop("drop_height_m", None)
-            entries.update(extra)
-        self.entries: dict[str, _Entry] = {n: entries[n] for n in _FIELD_ORDER if n in entries}
-        fixed = {n: e.value for n, e in self.entries.items() if e.kind == "fixed"}
-        self._fixed_base = self._make(self.base, fixed, where)
-        self._corners: list[tuple[str, PlanarLanderParams]] = [("", self._fixed_base)]
-        for name, entry in self.entries.items():
-            if entry.kind == "fixed":
-                continue
-            for value in entry.extremes():
-                label = f"{where}[{name!r}] = {value!r}"
-                self._corners.append((label, self._make(self._fixed_base, {name: value},
-                                                        f"{where}[{name!r}]")))
+        super().__init__(spec, base, overrides, where)
 
     def corners(self) -> list[tuple[str, PlanarLanderParams]]:
         """``("", fixed parameters)`` and, for each drawn parameter, its extremes on them."""
@@ -213,10 +190,6 @@ class PlanarDomain:
         return p
 
     @property
-    def random_parameters(self) -> tuple[str, ...]:
-        return tuple(n for n, e in self.entries.items() if e.kind != "fixed")
-
-    @property
     def fixed_params(self) -> PlanarLanderParams:
         return self._fixed_base
 
@@ -225,40 +198,5 @@ class PlanarDomain:
         """One episode's parameters; ``options`` (reset options) may hold ``"params"`` (a
         complete PlanarLanderParams) and any field with a value, range or choices. The domain's
         own draws are always made, so the generator advances alike with or without options."""
-        changes: dict[str, Any] = {}
-        for name, entry in self.entries.items():
-            if entry.kind != "fixed":
-                changes[name] = entry.draw(rng)
-        base = self._fixed_base
-        opts = reset_options(options)
-        if opts:
-            given = opts.pop("params", None)
-            if given is not None:
-                if not isinstance(given, PlanarLanderParams):
-                    raise ValueError(f"options['params'] must be a PlanarLanderParams; got "
-                                     f"{type(given).__name__}")
-                _require_drop(given, "options['params']")
-                base = given
-                changes = {}
-            if opts:
-                for name, entry in _parse(opts, "options").items():
-                    changes[name] = entry.draw(rng)
-                    if name == "drop_height_m":
-                        changes.pop("touchdown_velocity_m_s", None)
-                    elif name == "touchdown_velocity_m_s":
-                        changes.pop("drop_height_m", None)
-        if not changes:
-            return base
-        return self._make(base, changes, "options" if options else "domain")
-
-    def __repr__(self) -> str:
-        parts = []
-        for name, e in self.entries.items():
-            if e.kind == "range":
-                parts.append(f"{name}=({e.low:g}, {e.high:g})")
-            elif e.kind == "choice":
-                parts.append(f"{name}={list(e.choices)!r}")
-            else:
-                parts.append(f"{name}={e.value!r}")
-        return f"PlanarDomain({self.name}: {', '.join(parts) or 'Table 2'})"
-
+        p: PlanarLanderParams = self._sample(rng, options)
+        return p
