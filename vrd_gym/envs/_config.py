@@ -14,7 +14,7 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import logger, spaces
@@ -209,7 +209,150 @@ def _same(value: Any, default: Any) -> bool:
     return bool(value == default)
 
 
-class EnvConfig:
+class _ConfigBase:
+    """What the landers' configurations share: the checks of the arguments both take (action
+    mode, the domain's overrides, damping range, step timing, actuators, episode limit) and the
+    arguments' API (``arguments``, ``kwargs``, ``replace``, ``resolve``, ``time_limit_s``,
+    ``observation_space``, the repr)."""
+
+    #: The constructor's arguments, in order, and their defaults (set below each class).
+    _defaults: ClassVar[dict[str, Any]]
+    #: The error of ``resolve`` given a ``config`` of another type (``{config!r}``: the value).
+    _not_a_config: ClassVar[str]
+    _arguments: dict[str, Any]
+    max_episode_steps: int | None
+    ctrl_dt: float
+    obs_low: np.ndarray
+    obs_high: np.ndarray
+
+    # ------------------------------------------------------------- the shared checks --
+    def _set_action_mode(self, action_mode: Any) -> None:
+        if not isinstance(action_mode, str) or action_mode not in S.ACTION_MODES:
+            raise ValueError(
+                f"action_mode = {action_mode!r} is not one of {', '.join(S.ACTION_MODES)}"
+            )
+        self.action_mode = action_mode
+        self.mode_code = S.ACTION_MODES[action_mode]
+
+    @staticmethod
+    def _domain_overrides(spring: Any, damped: Any, drop_height: Any,
+                          touchdown_velocity: Any) -> dict[str, Any]:
+        """The domain entries the environment's ``spring``, ``damped``, ``drop_height`` and
+        ``touchdown_velocity`` arguments set."""
+        overrides: dict[str, Any] = {}
+        if spring is not None:
+            if not isinstance(spring, str) or spring not in SPRING_MODELS:
+                raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
+            overrides["spring_model"] = spring
+        if damped is not None:
+            if not isinstance(damped, (bool, np.bool_)):
+                raise ValueError(f"damped = {damped!r} must be True or False")
+            overrides["damped"] = bool(damped)
+        if drop_height is not None and touchdown_velocity is not None:
+            raise ValueError("drop_height and touchdown_velocity are exclusive; give one of them")
+        if drop_height is not None:
+            overrides["drop_height_m"] = _spec("drop_height", drop_height)
+        if touchdown_velocity is not None:
+            overrides["touchdown_velocity_m_s"] = _spec("touchdown_velocity", touchdown_velocity)
+        return overrides
+
+    def _set_timing(self, c_min: Any, c_max: Any, sim_dt: Any, ctrl_dt: Any) -> None:
+        """The damping range and the step's timing (``n_substeps`` sim steps per control step)."""
+        self.c_min = _number("c_min", c_min, low=0.0)
+        if self.c_min >= MAX_DAMPING_NMS_PER_RAD:
+            raise ValueError(f"c_min = {c_min!r} is outside its valid range "
+                             f"[0, {MAX_DAMPING_NMS_PER_RAD:g}) N m s/rad")
+        self.c_max = _number("c_max", c_max, low=self.c_min, low_open=True,
+                             high=MAX_DAMPING_NMS_PER_RAD)
+        self.sim_dt = _number("sim_dt", sim_dt, low=0.0, low_open=True, high=MAX_SIM_DT)
+        self.ctrl_dt = _number("ctrl_dt", ctrl_dt, low=0.0, low_open=True, high=1.0)
+        n_sub = round(self.ctrl_dt / self.sim_dt)
+        if n_sub > MAX_SUBSTEPS_PER_STEP:
+            raise ValueError(
+                f"ctrl_dt = {ctrl_dt!r} s at sim_dt = {sim_dt!r} s is {n_sub:.6g} substeps per "
+                f"control step, above the {MAX_SUBSTEPS_PER_STEP} a step may take; valid range "
+                f"of sim_dt [{self.ctrl_dt / MAX_SUBSTEPS_PER_STEP:.6g}, {MAX_SIM_DT:g}] s at "
+                "this ctrl_dt"
+            )
+        if n_sub < 1 or abs(n_sub * self.sim_dt - self.ctrl_dt) > 1e-9 * self.ctrl_dt:
+            raise ValueError(
+                f"ctrl_dt = {ctrl_dt!r} must be a whole multiple (at least 1) of "
+                f"sim_dt = {sim_dt!r}"
+            )
+        self.n_substeps = int(n_sub)
+
+    def _set_actuators(self, damper_time_constant: Any, ratchet_delay: Any) -> None:
+        """The damper's lag and the pawl's delay, and both in control steps: the lag's exact
+        decay over a step and its mean, the delay rounded up to whole steps (after
+        :meth:`_set_timing`)."""
+        self.damper_time_constant = _number("damper_time_constant", damper_time_constant,
+                                            low=0.0, high=MAX_ACTUATOR_DELAY_S)
+        self.ratchet_delay = _number("ratchet_delay", ratchet_delay, low=0.0,
+                                     high=MAX_ACTUATOR_DELAY_S)
+        tau, dt = self.damper_time_constant, self.ctrl_dt
+        self.lag_decay = math.exp(-dt / tau) if tau > 0.0 else 0.0
+        self.lag_mean = tau / dt * -math.expm1(-dt / tau) if tau > 0.0 else 0.0
+        self.ratchet_delay_steps = math.ceil(self.ratchet_delay / dt - 1e-9)
+
+    @staticmethod
+    def _episode_steps(max_episode_steps: Any) -> int | None:
+        if max_episode_steps is not None:
+            if isinstance(max_episode_steps, (bool, np.bool_)) or not isinstance(
+                max_episode_steps, (int, np.integer)
+            ) or max_episode_steps < 1:
+                raise ValueError(
+                    f"max_episode_steps = {max_episode_steps!r} must be a positive integer or None"
+                )
+            max_episode_steps = int(max_episode_steps)
+        return max_episode_steps
+
+    # -------------------------------------------------------------- the arguments --
+    @property
+    def arguments(self) -> dict[str, Any]:
+        """Every constructor argument, as given (defaults included); a copy."""
+        return dict(self._arguments)
+
+    @property
+    def kwargs(self) -> dict[str, Any]:
+        """The constructor arguments that differ from their defaults: ``type(self)(**kwargs)``
+        is this configuration."""
+        defaults = self._defaults
+        return {k: v for k, v in self._arguments.items() if not _same(v, defaults[k])}
+
+    def replace(self, **changes: Any) -> Any:
+        """A new configuration: this one with ``changes`` (constructor arguments) applied."""
+        unknown = [k for k in changes if k not in self._defaults]
+        if unknown:
+            raise ValueError(f"unknown environment argument(s) {', '.join(map(repr, unknown))}; "
+                             f"valid: {', '.join(self._defaults)}")
+        return type(self)(**{**self._arguments, **changes})
+
+    @classmethod
+    def _resolve(cls, config: Any, keywords: dict[str, Any]) -> Any:
+        if config is None:
+            return cls(**keywords)
+        if not isinstance(config, cls):
+            raise ValueError(cls._not_a_config.format(config=config))
+        given = [k for k, v in keywords.items() if not _same(v, cls._defaults[k])]
+        if given:
+            raise ValueError(f"give config= or the environment keywords, not both; got config= "
+                             f"and {', '.join(f'{k}={keywords[k]!r}' for k in given)}")
+        return config
+
+    @property
+    def time_limit_s(self) -> float:
+        """The episode's time limit [s]: ``max_episode_steps`` control steps (inf: none)."""
+        steps = self.max_episode_steps
+        return math.inf if steps is None else steps * self.ctrl_dt
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(f'{k}={v!r}' for k, v in self.kwargs.items())})"
+
+    def observation_space(self) -> spaces.Box:
+        return spaces.Box(self.obs_low.copy(), self.obs_high.copy(), dtype=np.float32)
+
+
+class EnvConfig(_ConfigBase):
     """Every setting of a VRD lander environment, validated.
 
     The arguments are those of :class:`~vrd_gym.envs.lander.VRDLanderEnv` (its Arguments table)
@@ -226,6 +369,8 @@ class EnvConfig:
 
     ```
     """
+
+    _not_a_config = "config must be an EnvConfig or None; got {config!r}"
 
     def __init__(
         self,
@@ -257,54 +402,13 @@ class EnvConfig:
         self._arguments: dict[str, Any] = {
             name: value for name, value in locals().items() if name in _ARGUMENT_NAMES
         }
-        if not isinstance(action_mode, str) or action_mode not in S.ACTION_MODES:
-            raise ValueError(
-                f"action_mode = {action_mode!r} is not one of {', '.join(S.ACTION_MODES)}"
-            )
-        self.action_mode = action_mode
-        self.mode_code = S.ACTION_MODES[action_mode]
-
-        overrides: dict[str, Any] = {}
-        if spring is not None:
-            if not isinstance(spring, str) or spring not in SPRING_MODELS:
-                raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
-            overrides["spring_model"] = spring
-        if damped is not None:
-            if not isinstance(damped, (bool, np.bool_)):
-                raise ValueError(f"damped must be True or False; got {damped!r}")
-            overrides["damped"] = bool(damped)
-        if drop_height is not None and touchdown_velocity is not None:
-            raise ValueError("drop_height and touchdown_velocity are exclusive; give one of them")
-        if drop_height is not None:
-            overrides["drop_height_m"] = _spec("drop_height", drop_height)
-        if touchdown_velocity is not None:
-            overrides["touchdown_velocity_m_s"] = _spec("touchdown_velocity", touchdown_velocity)
+        self._set_action_mode(action_mode)
+        overrides = self._domain_overrides(spring, damped, drop_height, touchdown_velocity)
         if params is not None and not isinstance(params, LanderParams):
             raise ValueError(f"params must be a LanderParams or None; got {params!r}")
         self.domain = Domain(domain, params, overrides, where="domain")
 
-        self.c_min = _number("c_min", c_min, low=0.0)
-        if self.c_min >= MAX_DAMPING_NMS_PER_RAD:
-            raise ValueError(f"c_min = {c_min!r} is outside its valid range "
-                             f"[0, {MAX_DAMPING_NMS_PER_RAD:g}) N m s/rad")
-        self.c_max = _number("c_max", c_max, low=self.c_min, low_open=True,
-                             high=MAX_DAMPING_NMS_PER_RAD)
-        self.sim_dt = _number("sim_dt", sim_dt, low=0.0, low_open=True, high=MAX_SIM_DT)
-        self.ctrl_dt = _number("ctrl_dt", ctrl_dt, low=0.0, low_open=True, high=1.0)
-        n_sub = round(self.ctrl_dt / self.sim_dt)
-        if n_sub > MAX_SUBSTEPS_PER_STEP:
-            raise ValueError(
-                f"ctrl_dt = {ctrl_dt!r} s at sim_dt = {sim_dt!r} s is {n_sub:.6g} substeps per "
-                f"control step, above the {MAX_SUBSTEPS_PER_STEP} a step may take; valid range "
-                f"of sim_dt [{self.ctrl_dt / MAX_SUBSTEPS_PER_STEP:.6g}, {MAX_SIM_DT:g}] s at "
-                "this ctrl_dt"
-            )
-        if n_sub < 1 or abs(n_sub * self.sim_dt - self.ctrl_dt) > 1e-9 * self.ctrl_dt:
-            raise ValueError(
-                f"ctrl_dt = {ctrl_dt!r} must be a whole multiple (at least 1) of "
-                f"sim_dt = {sim_dt!r}"
-            )
-        self.n_substeps = int(n_sub)
+        self._set_timing(c_min, c_max, sim_dt, ctrl_dt)
         # (a weight is a penalty: negative ones would reward crashes and bottoming out)
         self.weights = {
             "w_peak": _number("w_peak", w_peak, low=0.0, high=MAX_WEIGHT),
@@ -330,26 +434,11 @@ class EnvConfig:
         # ask for a foot that never rests)
         self.settle_clearance = _number("settle_clearance", settle_clearance, low=0.0,
                                         high=MAX_SETTLE_CLEARANCE_M)
-        if max_episode_steps is not None:
-            if isinstance(max_episode_steps, (bool, np.bool_)) or not isinstance(
-                max_episode_steps, (int, np.integer)
-            ) or max_episode_steps < 1:
-                raise ValueError(
-                    f"max_episode_steps = {max_episode_steps!r} must be a positive integer or None"
-                )
-            max_episode_steps = int(max_episode_steps)
-        self.max_episode_steps = max_episode_steps
+        self.max_episode_steps = self._episode_steps(max_episode_steps)
         self.settle_steps = max(1, math.ceil(self.settle_time / self.ctrl_dt - 1e-9))
         # the actuators as they are (off by default here, so that the numbers stay; on by
         # default in the planar environment, whose docstring gives the values and sources)
-        self.damper_time_constant = _number("damper_time_constant", damper_time_constant,
-                                            low=0.0, high=MAX_ACTUATOR_DELAY_S)
-        self.ratchet_delay = _number("ratchet_delay", ratchet_delay, low=0.0,
-                                     high=MAX_ACTUATOR_DELAY_S)
-        tau, dt = self.damper_time_constant, self.ctrl_dt
-        self.lag_decay = math.exp(-dt / tau) if tau > 0.0 else 0.0
-        self.lag_mean = tau / dt * -math.expm1(-dt / tau) if tau > 0.0 else 0.0
-        self.ratchet_delay_steps = math.ceil(self.ratchet_delay / dt - 1e-9)
+        self._set_actuators(damper_time_constant, ratchet_delay)
         # last, once every argument is known good: the step must keep the integrator stable on
         # every lander the domain can give (its fixed parameters and each end of its ranges,
         # drums synthesised; a reset to other parameters is checked when it comes)
@@ -369,55 +458,22 @@ class EnvConfig:
         self._warned_energy = False
 
     # -------------------------------------------------------------- the arguments --
-    @property
-    def arguments(self) -> dict[str, Any]:
-        """Every constructor argument, as given (defaults included); a copy."""
-        return dict(self._arguments)
-
-    @property
-    def kwargs(self) -> dict[str, Any]:
-        """The constructor arguments that differ from their defaults: ``EnvConfig(**kwargs)``
-        is this configuration."""
-        return {k: v for k, v in self._arguments.items() if not _same(v, _DEFAULTS[k])}
-
     def replace(self, **changes: Any) -> EnvConfig:
         """A new configuration: this one with ``changes`` (constructor arguments) applied."""
-        unknown = [k for k in changes if k not in _ARGUMENT_NAMES]
-        if unknown:
-            raise ValueError(f"unknown environment argument(s) {', '.join(map(repr, unknown))}; "
-                             f"valid: {', '.join(_ARGUMENT_NAMES)}")
-        return EnvConfig(**{**self._arguments, **changes})
+        config: EnvConfig = super().replace(**changes)
+        return config
 
     @classmethod
     def resolve(cls, config: EnvConfig | None, **keywords: Any) -> EnvConfig:
         """The configuration of an environment built with ``config=`` or with keywords: the
         given ``config`` (every keyword must then be at its default: one or the other, not
         both), else ``EnvConfig(**keywords)``."""
-        if config is None:
-            return cls(**keywords)
-        if not isinstance(config, EnvConfig):
-            raise ValueError(f"config must be an EnvConfig or None; got {config!r}")
-        given = [k for k, v in keywords.items() if not _same(v, _DEFAULTS[k])]
-        if given:
-            raise ValueError(f"give config= or the environment keywords, not both; got config= "
-                             f"and {', '.join(f'{k}={keywords[k]!r}' for k in given)}")
-        return config
-
-    @property
-    def time_limit_s(self) -> float:
-        """The episode's time limit [s]: ``max_episode_steps`` control steps (inf: none)."""
-        steps = self.max_episode_steps
-        return math.inf if steps is None else steps * self.ctrl_dt
-
-    def __repr__(self) -> str:
-        return f"EnvConfig({', '.join(f'{k}={v!r}' for k, v in self.kwargs.items())})"
+        resolved: EnvConfig = cls._resolve(config, keywords)
+        return resolved
 
     # ------------------------------------------------------------------------- spaces --
     def action_space(self) -> spaces.Box:
         return spaces.Box(-1.0, 1.0, (2,), np.float32)
-
-    def observation_space(self) -> spaces.Box:
-        return spaces.Box(self.obs_low.copy(), self.obs_high.copy(), dtype=np.float32)
 
     # ---------------------------------------------------------------------- episodes --
     def fill_row(self, f: np.ndarray, p: LanderParams) -> None:
@@ -548,3 +604,4 @@ _DEFAULTS: dict[str, Any] = {
     if name != "self"
 }
 _ARGUMENT_NAMES: tuple[str, ...] = tuple(_DEFAULTS)
+EnvConfig._defaults = _DEFAULTS

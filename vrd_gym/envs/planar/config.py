@@ -16,23 +16,19 @@ from typing import Any
 import numpy as np
 from gymnasium import logger, spaces
 
-from ...params import SPRING_MODELS
 from ...params_planar import PlanarLanderParams
 from ...physics.planar_metrics import BOOL_METRICS, CONST, METRIC_NAMES, SETTLE_HOLD_S
-from ...simulation import ENERGY_TOLERANCE, MAX_SIM_DT, check_sim_dt
+from ...simulation import ENERGY_TOLERANCE, check_sim_dt
 from ...simulation_planar import DEFAULT_PLANAR_SIM_DT, PlanarLanderBatch
 from .._config import (
     DEFAULT_C_MAX,
     DEFAULT_C_MIN,
     DEFAULT_CTRL_DT,
-    MAX_DAMPING_NMS_PER_RAD,
-    MAX_SUBSTEPS_PER_STEP,
     MAX_WEIGHT,
     NEVER,
+    _ConfigBase,
     _number,
-    _same,
     _sensor_noise,
-    _spec,
 )
 from ..domain import DomainSpec
 from . import _step as S
@@ -91,7 +87,7 @@ def _param_value(p: PlanarLanderParams, name: str) -> float:
     return float(getattr(p, name))
 
 
-class PlanarEnvConfig:
+class PlanarEnvConfig(_ConfigBase):
     """Every setting of a planar lander environment, validated (the arguments of
     :class:`~vrd_gym.envs.planar.VRDPlanarLanderEnv` but ``render_mode``).
 
@@ -103,6 +99,8 @@ class PlanarEnvConfig:
 
     ```
     """
+
+    _not_a_config = "config = {config!r} must be a PlanarEnvConfig or None"
 
     def __init__(
         self,
@@ -133,52 +131,14 @@ class PlanarEnvConfig:
         self._arguments: dict[str, Any] = {
             name: value for name, value in locals().items() if name in _ARGUMENT_NAMES
         }
-        if not isinstance(action_mode, str) or action_mode not in S.ACTION_MODES:
-            raise ValueError(
-                f"action_mode = {action_mode!r} is not one of {', '.join(S.ACTION_MODES)}")
-        self.action_mode = action_mode
-        self.mode_code = S.ACTION_MODES[action_mode]
-        overrides: dict[str, Any] = {}
-        if spring is not None:
-            if not isinstance(spring, str) or spring not in SPRING_MODELS:
-                raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
-            overrides["spring_model"] = spring
-        if damped is not None:
-            if not isinstance(damped, (bool, np.bool_)):
-                raise ValueError(f"damped = {damped!r} must be True or False")
-            overrides["damped"] = bool(damped)
-        if drop_height is not None and touchdown_velocity is not None:
-            raise ValueError("drop_height and touchdown_velocity are exclusive; give one of them")
-        if drop_height is not None:
-            overrides["drop_height_m"] = _spec("drop_height", drop_height)
-        if touchdown_velocity is not None:
-            overrides["touchdown_velocity_m_s"] = _spec("touchdown_velocity", touchdown_velocity)
+        self._set_action_mode(action_mode)
+        overrides = self._domain_overrides(spring, damped, drop_height, touchdown_velocity)
         if params is not None and not isinstance(params, PlanarLanderParams):
             raise ValueError(f"params = {params!r} must be a PlanarLanderParams or None")
         self.domain = PlanarDomain(domain, params, overrides, where="domain")
 
-        self.c_min = _number("c_min", c_min, low=0.0)
-        if self.c_min >= MAX_DAMPING_NMS_PER_RAD:
-            raise ValueError(f"c_min = {c_min!r} is outside its valid range "
-                             f"[0, {MAX_DAMPING_NMS_PER_RAD:g}) N m s/rad")
-        self.c_max = _number("c_max", c_max, low=self.c_min, low_open=True,
-                             high=MAX_DAMPING_NMS_PER_RAD)
-        self.sim_dt = _number("sim_dt", sim_dt, low=0.0, low_open=True, high=MAX_SIM_DT)
-        self.ctrl_dt = _number("ctrl_dt", ctrl_dt, low=0.0, low_open=True, high=1.0)
-        n_sub = round(self.ctrl_dt / self.sim_dt)
-        if n_sub > MAX_SUBSTEPS_PER_STEP:
-            raise ValueError(
-                f"ctrl_dt = {ctrl_dt!r} s at sim_dt = {sim_dt!r} s is {n_sub:.6g} substeps per "
-                f"control step, above the {MAX_SUBSTEPS_PER_STEP} a step may take; valid range "
-                f"of sim_dt [{self.ctrl_dt / MAX_SUBSTEPS_PER_STEP:.6g}, {MAX_SIM_DT:g}] s")
-        if n_sub < 1 or abs(n_sub * self.sim_dt - self.ctrl_dt) > 1e-9 * self.ctrl_dt:
-            raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be a whole multiple (at least 1) of "
-                             f"sim_dt = {sim_dt!r}")
-        self.n_substeps = int(n_sub)
-        self.damper_time_constant = _number("damper_time_constant", damper_time_constant,
-                                            low=0.0, high=MAX_ACTUATOR_DELAY_S)
-        self.ratchet_delay = _number("ratchet_delay", ratchet_delay, low=0.0,
-                                     high=MAX_ACTUATOR_DELAY_S)
+        self._set_timing(c_min, c_max, sim_dt, ctrl_dt)
+        self._set_actuators(damper_time_constant, ratchet_delay)
         self.weights = {
             name: _number(name, value, low=0.0, high=MAX_WEIGHT)
             for name, value in (("w_peak", w_peak), ("w_rebound", w_rebound),
@@ -197,19 +157,7 @@ class PlanarEnvConfig:
         self.sensor_noise: np.ndarray | None = noise if np.any(noise > 0) else None
         self.departure_height = _number("departure_height", departure_height, low=0.0,
                                         low_open=True, high=1e6)
-        if max_episode_steps is not None:
-            if isinstance(max_episode_steps, (bool, np.bool_)) or not isinstance(
-                    max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
-                raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be a positive "
-                                 "integer or None")
-            max_episode_steps = int(max_episode_steps)
-        self.max_episode_steps = max_episode_steps
-        # the actuators in control steps: the lag's exact decay over a step and its mean, the
-        # pawl's delay rounded up to whole steps
-        tau, dt = self.damper_time_constant, self.ctrl_dt
-        self.lag_decay = math.exp(-dt / tau) if tau > 0.0 else 0.0
-        self.lag_mean = tau / dt * -math.expm1(-dt / tau) if tau > 0.0 else 0.0
-        self.ratchet_delay_steps = math.ceil(self.ratchet_delay / dt - 1e-9)
+        self.max_episode_steps = self._episode_steps(max_episode_steps)
         # the step must resolve every lander the domain gives (the leg's stiffest vibration,
         # the one-third lander's criterion) and each corner must have a touchdown
         for where, p in self.domain.corners():
@@ -224,50 +172,20 @@ class PlanarEnvConfig:
         self._warned_energy = False
 
     # -------------------------------------------------------------- the arguments --
-    @property
-    def arguments(self) -> dict[str, Any]:
-        return dict(self._arguments)
-
-    @property
-    def kwargs(self) -> dict[str, Any]:
-        """The arguments that differ from their defaults: ``PlanarEnvConfig(**kwargs)``."""
-        return {k: v for k, v in self._arguments.items() if not _same(v, _DEFAULTS[k])}
-
     def replace(self, **changes: Any) -> PlanarEnvConfig:
         """A new configuration: this one with ``changes`` applied."""
-        unknown = [k for k in changes if k not in _ARGUMENT_NAMES]
-        if unknown:
-            raise ValueError(f"unknown environment argument(s) {', '.join(map(repr, unknown))}; "
-                             f"valid: {', '.join(_ARGUMENT_NAMES)}")
-        return PlanarEnvConfig(**{**self._arguments, **changes})
+        config: PlanarEnvConfig = super().replace(**changes)
+        return config
 
     @classmethod
     def resolve(cls, config: PlanarEnvConfig | None, **keywords: Any) -> PlanarEnvConfig:
         """``config`` (every keyword then at its default), else ``PlanarEnvConfig(**keywords)``."""
-        if config is None:
-            return cls(**keywords)
-        if not isinstance(config, PlanarEnvConfig):
-            raise ValueError(f"config = {config!r} must be a PlanarEnvConfig or None")
-        given = [k for k, v in keywords.items() if not _same(v, _DEFAULTS[k])]
-        if given:
-            raise ValueError(f"give config= or the environment keywords, not both; got config= "
-                             f"and {', '.join(f'{k}={keywords[k]!r}' for k in given)}")
-        return config
-
-    @property
-    def time_limit_s(self) -> float:
-        steps = self.max_episode_steps
-        return math.inf if steps is None else steps * self.ctrl_dt
-
-    def __repr__(self) -> str:
-        return f"PlanarEnvConfig({', '.join(f'{k}={v!r}' for k, v in self.kwargs.items())})"
+        resolved: PlanarEnvConfig = cls._resolve(config, keywords)
+        return resolved
 
     # ------------------------------------------------------------------------- spaces --
     def action_space(self) -> spaces.Box:
         return spaces.Box(-1.0, 1.0, (4,), np.float32)
-
-    def observation_space(self) -> spaces.Box:
-        return spaces.Box(self.obs_low.copy(), self.obs_high.copy(), dtype=np.float32)
 
     # ---------------------------------------------------------------------- episodes --
     def fill_row(self, f: np.ndarray, p: PlanarLanderParams, constants: np.ndarray) -> None:
@@ -364,3 +282,4 @@ _DEFAULTS: dict[str, Any] = {
     if name != "self"
 }
 _ARGUMENT_NAMES: tuple[str, ...] = tuple(_DEFAULTS)
+PlanarEnvConfig._defaults = _DEFAULTS
