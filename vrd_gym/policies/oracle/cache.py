@@ -42,7 +42,7 @@ _VERSION_MODULES: tuple[str, ...] = (
     "policies/oracle", "policies/base.py", "policies/episodes.py", "policies/heuristics.py",
     "policies/passive.py", "policies/registry.py", "params.py", "simulation.py",
     "envs/_step.py", "envs/_config.py", "envs/observation.py", "envs/vector.py",
-    "envs/domain.py", "physics",
+    "envs/_vector_base.py", "envs/domain.py", "physics",
 )
 
 
@@ -116,20 +116,26 @@ def code_version() -> str:
     numpy and numba."""
     global _CODE_VERSION
     if _CODE_VERSION is None:
-        h = hashlib.sha256()
-        for rel in _VERSION_MODULES:
-            path = _PACKAGE / rel
-            files = sorted(path.glob("*.py")) if path.is_dir() else [path]
-            for f in files:
-                h.update(f.relative_to(_PACKAGE).as_posix().encode())
-                h.update(f.read_bytes())
-        # cma is an optional dependency (the oracle extra): imported when a key is made
-        import cma  # noqa: PLC0415
-
-        h.update(f"cma {cma.__version__} numpy {np.__version__} numba {numba.__version__}"
-                 .encode())
-        _CODE_VERSION = h.hexdigest()[:16]
+        _CODE_VERSION = source_hash(_VERSION_MODULES)
     return _CODE_VERSION
+
+
+def source_hash(modules: tuple[str, ...]) -> str:
+    """A hash of the source of ``modules`` (paths below the package: a module, or a folder for
+    every module in it) and of the versions of cma, numpy and numba (16 hex digits)."""
+    h = hashlib.sha256()
+    for rel in modules:
+        path = _PACKAGE / rel
+        files = sorted(path.glob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            h.update(f.relative_to(_PACKAGE).as_posix().encode())
+            h.update(f.read_bytes())
+    # cma is an optional dependency (the oracle extra): imported when a key is made
+    import cma  # noqa: PLC0415
+
+    h.update(f"cma {cma.__version__} numpy {np.__version__} numba {numba.__version__}"
+             .encode())
+    return h.hexdigest()[:16]
 
 
 def landing_key(params: LanderParams, env: Mapping[str, Any],

@@ -40,7 +40,6 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
@@ -56,8 +55,8 @@ from ..base import Policy
 from ..episodes import rollout, vector_env_class
 from ..planar import PlanarHeuristic
 from ..registry import make_policy, policy_names
-from .cache import cache_dir
-from .schedule import hat_weights
+from .cache import cache_dir, source_hash
+from .schedule import ScheduleReplay, hat_weights, held_to
 
 __all__ = [
     "PLANAR_ORACLE_ENV_KEYS",
@@ -91,13 +90,14 @@ CONSTANT_BASES: tuple[tuple[str, tuple[float, float, float, float]], ...] = (
     ("constant-full-damping-ratchets", (1.0, 1.0, 1.0, 1.0)),
 )
 
-#: The modules whose source determines a result (the code's version in the key).
-_PACKAGE = Path(__file__).resolve().parents[2]
+#: The modules whose source determines a result (the code's version in the key), relative to
+#: the package.
 _VERSION_MODULES: tuple[str, ...] = (
     "policies/oracle/planar.py", "policies/oracle/schedule.py", "policies/planar.py",
+    "policies/heuristics.py", "policies/oracle/cache.py",
     "policies/base.py", "policies/episodes.py", "policies/registry.py", "params.py",
     "params_planar.py", "simulation.py", "simulation_planar.py", "envs/planar", "envs/_config.py",
-    "envs/observation.py", "envs/domain.py", "physics",
+    "envs/observation.py", "envs/domain.py", "envs/_vector_base.py", "physics",
 )
 
 
@@ -179,18 +179,7 @@ def code_version() -> str:
     versions of cma, numpy and numba."""
     global _CODE_VERSION
     if _CODE_VERSION is None:
-        # cma and numba: the optimiser (the oracle extra) and the kernel's compiler
-        import cma  # noqa: PLC0415 (optional dependency: the oracle extra)
-
-        h = hashlib.sha256()
-        for rel in _VERSION_MODULES:
-            path = _PACKAGE / rel
-            for f in (sorted(path.glob("*.py")) if path.is_dir() else [path]):
-                h.update(f.relative_to(_PACKAGE).as_posix().encode())
-                h.update(f.read_bytes())
-        h.update(f"cma {cma.__version__} numpy {np.__version__} numba {numba.__version__}"
-                 .encode())
-        _CODE_VERSION = h.hexdigest()[:16]
+        _CODE_VERSION = source_hash(_VERSION_MODULES)
     return _CODE_VERSION
 
 
@@ -337,10 +326,7 @@ class PlanarSchedule:
     def __init__(self, base: PlanarBase, env: Mapping[str, Any],
                  settings: PlanarOracleSettings):
         steps = int(env["max_episode_steps"])
-        a = base.actions
-        if len(a) < steps:  # the episode ended early: its last action holds
-            a = np.vstack([a, np.repeat(a[-1:], steps - len(a), axis=0)])
-        self.base = a[:steps].copy()
+        self.base = held_to(base.actions, steps)
         self.name = base.name
         self.steps = steps
         dt = float(env["ctrl_dt"])
@@ -495,7 +481,7 @@ def planar_oracle_results(
 
 
 # -------------------------------------------------------------------- the policy --
-class PlanarOraclePolicy(Policy):
+class PlanarOraclePolicy(ScheduleReplay, Policy):
     """The planar oracle as a policy: replays each episode's optimised four-channel schedule.
 
     The benchmark calls :meth:`prepare_landings` with its cases (it knows each episode's seed,
@@ -513,6 +499,7 @@ class PlanarOraclePolicy(Policy):
     """
 
     name = "planar-oracle"
+    _replay_name = "the planar oracle"
     kind = "oracle"
     description = ("trajectory optimisation (CMA-ES) of open-loop per-leg damping and ratchet "
                    "schedules, knowing every parameter of the episode")
@@ -584,21 +571,3 @@ class PlanarOraclePolicy(Policy):
         self.results = [self._known[self._memo(p, env)] for p in params]
         self._schedules = [r.actions for r in self.results]
         self._k = 0
-
-    def reset(self, n: int = 1) -> None:
-        self._k = 0
-        if len(self._schedules) != n:
-            self._schedules = []
-            self.results = []
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        o = np.asarray(obs)
-        n = 1 if o.ndim == 1 else o.shape[0]
-        if len(self._schedules) != n:
-            raise RuntimeError(
-                "the planar oracle needs the episodes' parameters: call plan(params, config) "
-                "after reset(n) (a rollout does it for a policy with needs_episode_parameters)")
-        k = self._k
-        self._k += 1
-        a = np.array([s[min(k, len(s) - 1)] for s in self._schedules])
-        return a[0] if o.ndim == 1 else a

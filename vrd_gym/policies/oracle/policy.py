@@ -15,12 +15,13 @@ from ...params import SPRING_MODELS, LanderParams
 from ..base import Policy
 from .cache import OracleResult
 from .optimiser import oracle_schedules
+from .schedule import ScheduleReplay
 from .settings import DEFAULT_ORACLE_EPISODES, OracleSettings, oracle_env
 
 __all__ = ["OraclePolicy"]
 
 
-class OraclePolicy(Policy):
+class OraclePolicy(ScheduleReplay, Policy):
     """The oracle as a :class:`~vrd_gym.policies.Policy`: replays each episode's optimised
     open-loop schedule.
 
@@ -95,21 +96,3 @@ class OraclePolicy(Policy):
         the cache or an optimisation (the benchmark optimises the landings of a run on its
         backend first, then ships the policy with them to the tasks that replay them)."""
         self._known.update({r.key: r for r in results})
-
-    def reset(self, n: int = 1) -> None:
-        self._k = 0
-        if len(self._schedules) != n:  # schedules of another batch: not these episodes'
-            self._schedules = []
-            self.results = []
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        o = np.asarray(obs)
-        n = 1 if o.ndim == 1 else o.shape[0]
-        if len(self._schedules) != n:
-            raise RuntimeError(
-                "the oracle needs the episodes' parameters: call plan(params, config) after "
-                "reset(n) (a rollout does it for a policy with needs_episode_parameters)")
-        k = self._k
-        self._k += 1
-        a = np.array([s[min(k, len(s) - 1)] for s in self._schedules])
-        return a[0] if o.ndim == 1 else a

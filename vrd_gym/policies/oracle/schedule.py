@@ -33,6 +33,44 @@ __all__ = [
 ]
 
 
+def held_to(actions: np.ndarray, steps: int) -> np.ndarray:
+    """``actions`` as ``steps`` rows: an episode that ended early holds its last action."""
+    a = actions
+    if len(a) < steps:
+        a = np.vstack([a, np.repeat(a[-1:], steps - len(a), axis=0)])
+    return a[:steps].copy()
+
+
+class ScheduleReplay:
+    """A policy that replays one open-loop schedule per episode of its batch (``_schedules``,
+    set by its ``plan``): ``reset(n)`` rewinds them, ``act`` gives each episode its next action
+    (the last one held once a schedule ends)."""
+
+    #: The policy's name in the error of an ``act`` without schedules for the batch.
+    _replay_name = "the oracle"
+    _schedules: list[np.ndarray]
+    _k: int
+    results: list[Any]
+
+    def reset(self, n: int = 1) -> None:
+        self._k = 0
+        if len(self._schedules) != n:  # schedules of another batch: not these episodes'
+            self._schedules = []
+            self.results = []
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs)
+        n = 1 if o.ndim == 1 else o.shape[0]
+        if len(self._schedules) != n:
+            raise RuntimeError(
+                f"{self._replay_name} needs the episodes' parameters: call plan(params, config) "
+                "after reset(n) (a rollout does it for a policy with needs_episode_parameters)")
+        k = self._k
+        self._k += 1
+        a = np.array([s[min(k, len(s) - 1)] for s in self._schedules])
+        return a[0] if o.ndim == 1 else a
+
+
 @dataclass
 class BaseSchedule:
     """A schedule the optimisation may start from: its realised actions and their outcome."""
@@ -164,10 +202,7 @@ class Schedule:
             raise ValueError(f"mode = {mode!r} is not one of {', '.join(MODES)}")
         self.mode = mode
         steps = int(env["max_episode_steps"])
-        a = base.actions
-        if len(a) < steps:  # the episode ended early: its last action holds
-            a = np.vstack([a, np.repeat(a[-1:], steps - len(a), axis=0)])
-        self.base = a[:steps].copy()
+        self.base = held_to(base.actions, steps)
         self.name = base.name
         self.steps = steps
         self.dt = float(env["ctrl_dt"])
