@@ -59,7 +59,36 @@ __all__ = [
 _V_EPS = 1e-2
 
 
-class HeuristicPolicy(Policy):
+class LegController:
+    """What a heuristic controller knows of the leg: the design ``params`` and what it reads of
+    it (``leg_length`` [m], ``theta0`` [rad], ``stroke_angle`` [rad], ``stroke`` [m],
+    ``c_passive`` [N m s/rad]), its commanded damping range [N m s/rad] and control interval
+    [s]."""
+
+    params: LanderParams
+    c_min: float
+    c_max: float
+    ctrl_dt: float
+    leg_length: float
+    theta0: float
+    stroke_angle: float
+    stroke: float
+    c_passive: float
+
+    def _set_leg(self, p: LanderParams, c_min: float, c_max: float, ctrl_dt: float) -> None:
+        """Set the above from checked arguments."""
+        self.params = p
+        self.c_min = float(c_min)
+        self.c_max = float(c_max)
+        self.ctrl_dt = float(ctrl_dt)
+        self.leg_length = p.leg_length_m
+        self.theta0 = p.rest_angle_rad
+        self.stroke_angle = p.stroke_angle_rad
+        self.stroke = p.available_stroke_m
+        self.c_passive = p.effective_hinge_damping
+
+
+class HeuristicPolicy(LegController, Policy):
     """The common part: decoding the observation, the command map and the ratchet latch.
 
     Args:
@@ -86,15 +115,7 @@ class HeuristicPolicy(Policy):
             raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
         if not ctrl_dt > 0.0:
             raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be positive")
-        self.params = p
-        self.c_min = float(c_min)
-        self.c_max = float(c_max)
-        self.ctrl_dt = float(ctrl_dt)
-        self.leg_length = p.leg_length_m
-        self.theta0 = p.rest_angle_rad
-        self.stroke_angle = p.stroke_angle_rad
-        self.stroke = p.available_stroke_m
-        self.c_passive = p.effective_hinge_damping
+        self._set_leg(p, c_min, c_max, ctrl_dt)
         if name is not None:
             self.name = name
         if description is not None:

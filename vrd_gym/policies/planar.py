@@ -41,6 +41,7 @@ from ..envs.observation import ObservationLayout
 from ..envs.planar import planar_observation_layout
 from ..params import LanderParams
 from .base import Policy
+from .heuristics import LegController
 
 __all__ = [
     "PlanarConstantForce",
@@ -55,7 +56,7 @@ _V_EPS = 1e-2
 _MIN_DEFLECTION_FRACTION = 0.05
 
 
-class PlanarHeuristic(Policy):
+class PlanarHeuristic(LegController, Policy):
     """The common part of the planar controllers: the decoded measurements per leg, the command
     map, the per-leg ratchet latch at the leg's inversion point.
 
@@ -84,13 +85,7 @@ class PlanarHeuristic(Policy):
             raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
         if not (math.isfinite(ctrl_dt) and ctrl_dt > 0.0):
             raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be a positive number [s]")
-        self.params = p
-        self.c_min, self.c_max, self.ctrl_dt = float(c_min), float(c_max), float(ctrl_dt)
-        self.leg_length = p.leg_length_m
-        self.theta0 = p.rest_angle_rad
-        self.stroke_angle = p.stroke_angle_rad
-        self.stroke = p.available_stroke_m
-        self.c_passive = p.effective_hinge_damping
+        self._set_leg(p, c_min, c_max, ctrl_dt)
         if name is not None:
             self.name = name
         if description is not None:
