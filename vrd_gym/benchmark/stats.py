@@ -37,6 +37,7 @@ import numpy as np
 from scipy import stats as sps
 
 from ..envs import EnvConfig
+from ..physics.planar_metrics import SETTLE_HOLD_S
 
 __all__ = [
     "BOOTSTRAP_SEED",
@@ -101,23 +102,9 @@ def episode_records(infos: Sequence[Mapping[str, Any]],
     compress (the environment's info of that name): such a landing bounces on the ground spring
     whatever the policy does (docs/model.md §10); the reports count these apart.
     """
-    def arr(key: str) -> np.ndarray:
-        return np.array([float(i[key]) for i in infos], dtype=np.float64)
-
-    settled = arr("settled")
-    return {
-        "return": arr("episode_return"),
-        "peak_over_best": arr("peak_over_best"),
-        "peak_deceleration": arr("peak_deceleration"),
-        "eta_E_eff": arr("eta_E_eff"),
-        "rebound_height": arr("rebound_height"),
-        "bottomed_out": arr("bottomed_out"),
-        "crashed": arr("crashed"),
-        "settled": settled,
-        "settle_time": np.where(settled > 0, arr("duration") - config.settle_time,
-                                config.time_limit_s),
-        "friction_locked": arr("friction_locked"),
-    }
+    return _records(infos, crashed="crashed", settle_hold_s=config.settle_time,
+                    time_limit_s=config.time_limit_s,
+                    friction_locked=_field(infos, "friction_locked"))
 
 
 def planar_episode_records(infos: Sequence[Mapping[str, Any]],
@@ -129,23 +116,33 @@ def planar_episode_records(infos: Sequence[Mapping[str, Any]],
     failure rate; ``settle_time`` [s since the first contact] is the episode's length less the
     settle hold for a settled landing, the time limit for one that never settles;
     ``friction_locked`` is 0 (the planar model has no such lock)."""
-    def arr(key: str) -> np.ndarray:
-        return np.array([float(i[key]) for i in infos], dtype=np.float64)
+    return _records(infos, crashed="failed", settle_hold_s=SETTLE_HOLD_S,
+                    time_limit_s=config.time_limit_s, friction_locked=np.zeros(len(infos)))
 
-    settled = arr("settled")
-    hold = 0.1  # vrd_gym.physics.planar_metrics.SETTLE_HOLD_S
+
+def _field(infos: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
+    """Info ``key`` of every episode, as floats."""
+    return np.array([float(i[key]) for i in infos], dtype=np.float64)
+
+
+def _records(infos: Sequence[Mapping[str, Any]], *, crashed: str, settle_hold_s: float,
+             time_limit_s: float, friction_locked: np.ndarray) -> dict[str, np.ndarray]:
+    """The records of both landers: ``crashed`` the info read as the crash flag, a settled
+    episode's settle time its ``duration`` less ``settle_hold_s`` [s], an unsettled one's the
+    time limit."""
+    settled = _field(infos, "settled")
     return {
-        "return": arr("episode_return"),
-        "peak_over_best": arr("peak_over_best"),
-        "peak_deceleration": arr("peak_deceleration"),
-        "eta_E_eff": arr("eta_E_eff"),
-        "rebound_height": arr("rebound_height"),
-        "bottomed_out": arr("bottomed_out"),
-        "crashed": arr("failed"),
+        "return": _field(infos, "episode_return"),
+        "peak_over_best": _field(infos, "peak_over_best"),
+        "peak_deceleration": _field(infos, "peak_deceleration"),
+        "eta_E_eff": _field(infos, "eta_E_eff"),
+        "rebound_height": _field(infos, "rebound_height"),
+        "bottomed_out": _field(infos, "bottomed_out"),
+        "crashed": _field(infos, crashed),
         "settled": settled,
-        "settle_time": np.where(settled > 0, arr("duration") - hold,
-                                config.time_limit_s),
-        "friction_locked": np.zeros(len(infos)),
+        "settle_time": np.where(settled > 0, _field(infos, "duration") - settle_hold_s,
+                                time_limit_s),
+        "friction_locked": friction_locked,
     }
 
 
