@@ -74,9 +74,13 @@ class LegController:
     stroke_angle: float
     stroke: float
     c_passive: float
+    name: str
+    description: str
 
-    def _set_leg(self, p: LanderParams, c_min: float, c_max: float, ctrl_dt: float) -> None:
-        """Set the above from checked arguments."""
+    def _set_leg(self, p: LanderParams, c_min: float, c_max: float, ctrl_dt: float,
+                 name: str | None = None, description: str | None = None) -> None:
+        """Set the above from checked arguments (and the policy's ``name`` and
+        ``description`` where given)."""
         self.params = p
         self.c_min = float(c_min)
         self.c_max = float(c_max)
@@ -86,6 +90,10 @@ class LegController:
         self.stroke_angle = p.stroke_angle_rad
         self.stroke = p.available_stroke_m
         self.c_passive = p.effective_hinge_damping
+        if name is not None:
+            self.name = name
+        if description is not None:
+            self.description = description
 
 
 class HeuristicPolicy(LegController, Policy):
@@ -115,11 +123,7 @@ class HeuristicPolicy(LegController, Policy):
             raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
         if not ctrl_dt > 0.0:
             raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be positive")
-        self._set_leg(p, c_min, c_max, ctrl_dt)
-        if name is not None:
-            self.name = name
-        if description is not None:
-            self.description = description
+        self._set_leg(p, c_min, c_max, ctrl_dt, name, description)
         self._layout: ObservationLayout | None = None
         self.reset(1)
 

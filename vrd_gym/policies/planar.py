@@ -85,11 +85,7 @@ class PlanarHeuristic(LegController, Policy):
             raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
         if not (math.isfinite(ctrl_dt) and ctrl_dt > 0.0):
             raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be a positive number [s]")
-        self._set_leg(p, c_min, c_max, ctrl_dt)
-        if name is not None:
-            self.name = name
-        if description is not None:
-            self.description = description
+        self._set_leg(p, c_min, c_max, ctrl_dt, name, description)
         self._layout: ObservationLayout | None = None
         self.reset(1)
 
