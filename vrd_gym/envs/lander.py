@@ -7,7 +7,6 @@ from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import logger
 
 from ..params import LanderParams
 from ..physics import kernel as K
@@ -25,9 +24,9 @@ from ._config import (
     EnvConfig,
     coerce_actions,
 )
+from ._env_base import LanderEnvBase
 from .domain import DomainSpec
-from .observation import ObservationLayout
-from .render import HumanViewer, LanderRenderer
+from .render import LanderRenderer
 
 # the row columns a step reads, as plain ints (an enum member's lookup costs ~0.1 us a step)
 _STATUS, _TERM, _TRUNC = int(S.EnvRow.STATUS), int(S.EnvRow.TERM), int(S.EnvRow.TRUNC)
@@ -37,7 +36,9 @@ __all__ = ["VRDLanderEnv"]
 _FLOAT_ACTIONS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
-class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
+# (gym.Env named as a direct base too: clients such as skrl tell a Gymnasium env by its class's
+# direct bases)
+class VRDLanderEnv(LanderEnvBase, gym.Env[np.ndarray, np.ndarray]):
     """
     ## Description
 
@@ -272,6 +273,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     """  # noqa: E501 (the Markdown tables of the Gymnasium docstring sections: a row cannot wrap)
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    _env_id = "vrd_gym/VRDLander-v0"
 
     def __init__(
         self,
@@ -302,12 +304,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         damper_time_constant: float = 0.0,
         ratchet_delay: float = 0.0,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode = {render_mode!r} is not one of "
-                f"{', '.join(self.metadata['render_modes'])} or None"
-            )
-        self.render_mode = render_mode
+        self._set_render_mode(render_mode)
         self.config = EnvConfig.resolve(
             config, action_mode=action_mode, spring=spring, damped=damped, domain=domain,
             drop_height=drop_height, touchdown_velocity=touchdown_velocity, params=params,
@@ -332,7 +329,6 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = False
         self._warned_done = False
         self._renderer: LanderRenderer | None = None
-        self._viewer: HumanViewer | None = None
         self._view_height = 1.0
 
     def _bind(self) -> None:
@@ -384,29 +380,6 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
             return obs, reward, bool(terminated), bool(truncated), self._last_step_info()
         return obs, reward, False, False, {}
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            logger.warn(
-                "You are calling render method without specifying any render mode. You can "
-                'specify the render_mode at initialization, e.g. gym.make("vrd_gym/VRDLander-v0", '
-                'render_mode="rgb_array")'
-            )
-            return None
-        if self._renderer is None:
-            self._renderer = LanderRenderer()
-        frame = self._frame()
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._viewer is None:
-            self._viewer = HumanViewer(fps=self.metadata["render_fps"])
-        self._viewer.show(frame)
-        return None
-
-    def close(self) -> None:
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
-
     # ---------------------------------------------------------------------- extras --
     def episode_info(self) -> dict[str, Any]:
         """Every metric of the episode so far (what the last step's ``info`` holds)."""
@@ -417,23 +390,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         """The physical state (y [m], y' [m/s], varphi [rad], varphi' [rad/s]), a copy."""
         return self._state[0].copy()
 
-    @property
-    def observation_layout(self) -> ObservationLayout:
-        """The observation's channels by name, with their scales (decode, encode)."""
-        return self.config.observation_layout
-
     # ---------------------------------------------------------------------- helpers --
-    def _last_step_info(self) -> dict[str, Any]:
-        if self._done and not self._warned_done:
-            self._warned_done = True
-            logger.warn(
-                "You are calling 'step()' even though this environment has already returned "
-                "terminated = True or truncated = True. You should always call 'reset()' once "
-                "you receive it; the rewards of further steps are not part of the episode."
-            )
-        self._done = True
-        return self.episode_info()
-
     def _raise_status(self) -> None:
         if self._row[S.EnvRow.STATUS] == 2.0:
             self._row[S.EnvRow.STATUS] = 0.0
@@ -443,7 +400,7 @@ class VRDLanderEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _frame(self) -> np.ndarray:
         if self._renderer is None:
-            raise RuntimeError("render() creates the renderer before it draws a frame")
+            self._renderer = LanderRenderer()
         st = self._state[0]
         acc = self._acc[0]
         row = self._row

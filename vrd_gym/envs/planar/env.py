@@ -7,14 +7,12 @@ from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import logger
 
 from ...params_planar import PlanarLanderParams
 from ...simulation_planar import DEFAULT_PLANAR_SIM_DT
 from .._config import DEFAULT_C_MAX, DEFAULT_C_MIN, DEFAULT_CTRL_DT, coerce_actions
+from .._env_base import LanderEnvBase
 from ..domain import DomainSpec
-from ..observation import ObservationLayout
-from ..render import HumanViewer
 from .config import (
     DEFAULT_DAMPER_TIME_CONSTANT_S,
     DEFAULT_DEPARTURE_HEIGHT_M,
@@ -33,7 +31,9 @@ _FLOAT_ACTIONS = (np.dtype(np.float32), np.dtype(np.float64))
 _NO_SKIP = np.zeros(1, dtype=np.bool_)
 
 
-class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
+# (gym.Env named as a direct base too: clients such as skrl tell a Gymnasium env by its class's
+# direct bases)
+class VRDPlanarLanderEnv(LanderEnvBase, gym.Env[np.ndarray, np.ndarray]):
     """
     ## Description
 
@@ -264,6 +264,7 @@ class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
     """  # noqa: E501 (the Markdown tables of the Gymnasium docstring sections: a row cannot wrap)
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    _env_id = "vrd_gym/VRDPlanarLander-v0"
 
     def __init__(
         self,
@@ -293,10 +294,7 @@ class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         departure_height: float = DEFAULT_DEPARTURE_HEIGHT_M,
         max_episode_steps: int | None = DEFAULT_PLANAR_MAX_EPISODE_STEPS,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r} is not one of "
-                             f"{', '.join(self.metadata['render_modes'])} or None")
-        self.render_mode = render_mode
+        self._set_render_mode(render_mode)
         self.config = PlanarEnvConfig.resolve(
             config, action_mode=action_mode, spring=spring, damped=damped, domain=domain,
             drop_height=drop_height, touchdown_velocity=touchdown_velocity, params=params,
@@ -318,7 +316,6 @@ class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = False
         self._warned_done = False
         self._renderer: PlanarRenderer | None = None
-        self._viewer: HumanViewer | None = None
 
     # --------------------------------------------------------------------------- API --
     def reset(self, *, seed: int | None = None,
@@ -355,26 +352,6 @@ class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
             return out, reward, terminated, truncated, self._last_step_info()
         return out, reward, False, False, {}
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            logger.warn(
-                "You are calling render method without specifying any render mode. You can "
-                'specify the render_mode at initialization, e.g. gym.make("vrd_gym/'
-                'VRDPlanarLander-v0", render_mode="rgb_array")')
-            return None
-        frame = self._frame()
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._viewer is None:
-            self._viewer = HumanViewer(fps=self.metadata["render_fps"])
-        self._viewer.show(frame)
-        return None
-
-    def close(self) -> None:
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
-
     # ---------------------------------------------------------------------- extras --
     def episode_info(self) -> dict[str, Any]:
         """Every metric of the episode so far (what the last step's ``info`` holds)."""
@@ -385,20 +362,6 @@ class VRDPlanarLanderEnv(gym.Env[np.ndarray, np.ndarray]):
         """The physical state, a copy: columns ``vrd_gym.physics.planar_kernel.STATE`` (x, y,
         pitch, the legs' deflections [m, rad], their rates, the soil's dents)."""
         return self._core.batch.state[0].copy()
-
-    @property
-    def observation_layout(self) -> ObservationLayout:
-        return self.config.observation_layout
-
-    def _last_step_info(self) -> dict[str, Any]:
-        if self._done and not self._warned_done:
-            self._warned_done = True
-            logger.warn(
-                "You are calling 'step()' even though this environment has already returned "
-                "terminated = True or truncated = True. You should always call 'reset()' once "
-                "you receive it; the rewards of further steps are not part of the episode.")
-        self._done = True
-        return self.episode_info()
 
     def _frame(self) -> np.ndarray:
         if self._renderer is None:
