@@ -234,7 +234,12 @@ def distil(
     active = scale > 0  # the components the correction may move
 
     delay = hp["action_repeat"] if teacher_delay is None else int(teacher_delay)
-    teacher = KnownMassTeacher(known_from_step=delay)
+    # the teacher is the student's law (its leg's spring) told the mass
+    spring = residual["kwargs"].get("spring", "vrd")
+    if kwargs.get("spring", spring) != spring:
+        raise ValueError(f"spring = {kwargs['spring']!r} of the environment is not the law's "
+                         f"({spring!r}, {config.name}'s residual base); valid: {spring!r}")
+    teacher = KnownMassTeacher(known_from_step=delay, spring=spring)
     labels = _labels_wrapper(make_vec_env(hp["n_envs"], seed=seed, **kwargs), teacher)
     res = residual_vec_env(labels, residual["entry_point"], base_kwargs=residual["kwargs"],
                            scale=residual["scale"], observe_base=residual["observe_base"],
@@ -348,7 +353,7 @@ def distil(
     info = {
         "algo": "ppo",
         "method": "dagger",
-        "teacher": {"name": KnownMassTeacher.name, "known_from_step": delay},
+        "teacher": {"name": KnownMassTeacher.name, "known_from_step": delay, "spring": spring},
         "env_id": ENV_ID,
         "command": command or f"python -m agents.distil --seed {seed}",
         "seed": seed,

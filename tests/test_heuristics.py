@@ -42,7 +42,7 @@ def _episode(policy, **env_kwargs):
 def test_names_and_factories():
     assert set(HEURISTICS) == {"ratchet-at-inversion", "constant-force", "skyhook",
                                "skyhook-ratchet", "ratchet-at-inversion-linear",
-                               "skyhook-ratchet-linear"}
+                               "constant-force-linear", "skyhook-ratchet-linear"}
     for name in HEURISTICS:
         h = make_policy(name)
         assert h.name == name and h.kind == "heuristic" and h.description
@@ -115,7 +115,7 @@ def test_skyhook_damps_only_when_the_damper_can_push_against_the_chassis_velocit
     with pytest.raises(ValueError):
         ConstantForce(stroke_fraction=0.0)
     with pytest.raises(ValueError, match="VRD"):
-        ConstantForce(spring="linear")
+        ConstantForce(spring="preloaded-zero-stiffness")
     with pytest.raises(ValueError, match="spring"):
         Skyhook(spring="coil")
 
@@ -157,3 +157,24 @@ def test_the_controllers_read_the_sensor_channels_only():
                                                             observe_params=True),
                    n_episodes=2, seed=4)
     np.testing.assert_array_equal(plain.returns, wide.returns)
+
+
+def test_constant_force_on_the_linear_leg_subtracts_the_springs_torque():
+    law = make_policy("constant-force-linear")
+    assert isinstance(law, ConstantForce) and law.env_overrides["spring"] == "linear"
+    k_lin = LanderParams(spring_model="linear").spring_torque_parameters()[1]
+    assert law.spring_rate == k_lin > 0.0 and ConstantForce().spring_rate == 0.0
+    law.reset(3)
+    phi, lever = np.array([0.0, 0.1, 0.3]), np.array([0.1, 0.1, 0.05])
+    force = law.spring_foot_force({"phi": phi, "lever": lever})
+    np.testing.assert_allclose(force, k_lin * phi / lever)  # Eq 25's torque over the lever
+    with pytest.raises(ValueError, match="spring = 'preloaded'"):
+        ConstantForce(spring="preloaded")
+
+
+def test_constant_force_linear_stops_the_nominal_drop_that_the_ratchet_alone_bottoms_out():
+    cfg = EnvConfig(spring="linear")
+    law = rollout(make_policy("constant-force-linear"), cfg)
+    ratchet = rollout(make_policy("ratchet-at-inversion-linear"), cfg)
+    assert not law.infos[0]["bottomed_out"] and ratchet.infos[0]["bottomed_out"]
+    assert law.returns[0] > ratchet.returns[0]

@@ -203,6 +203,31 @@ def test_dagger_distils_the_teacher_into_a_loadable_residual(tmp_path):
 
 @pytest.mark.training
 @pytest.mark.optional
+def test_dagger_on_the_linear_leg_distils_its_own_law(tmp_path):
+    data = yaml.safe_load((HYPERPARAMS / "dagger-mass-linear.yml").read_text())
+    data[ENV_ID]["n_envs"] = 4
+    config = tmp_path / "dagger-mass-linear.yml"
+    config.write_text(yaml.safe_dump(data))
+    out = distil(config=config, iterations=2, decisions=16, epochs=2, eval_episodes=3,
+                 out=tmp_path / "dagger", verbose=0)
+    run = json.loads((out / "run.json").read_text())
+    assert run["teacher"]["spring"] == "linear" == run["env_kwargs"]["spring"]
+    agent = load_agent(out)
+    assert isinstance(agent, ResidualPolicy) and agent.env_overrides["spring"] == "linear"
+    with pytest.raises(ValueError, match="spring = 'vrd'"):
+        distil(config=config, iterations=1, decisions=1, env_kwargs={"spring": "vrd"},
+               out=tmp_path / "bad", verbose=0)
+    # the linear leg's teacher at the design's mass is its law, told a heavy mass better
+    cfg = EnvConfig(spring="linear")
+    law = make_policy("constant-force-linear")
+    assert rollout(KnownMassTeacher(spring="linear"), cfg).returns[0] == rollout(law, cfg).returns[0]
+    heavy = EnvConfig(spring="linear", domain={"lander_mass_kg": 1.8})
+    assert rollout(KnownMassTeacher(spring="linear"), heavy).returns[0] > \
+        rollout(law, heavy).returns[0]
+
+
+@pytest.mark.training
+@pytest.mark.optional
 def test_a_run_checkpoints_and_resumes(tmp_path):
     """The periodic evaluation hands out a checkpoint; a run resumed from it goes on to the
     same budget with its evaluations so far (and a sb3-contrib algorithm trains too)."""

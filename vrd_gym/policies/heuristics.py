@@ -222,6 +222,9 @@ class ConstantForce(HeuristicPolicy):
     leg rate ``varphi' = -y' / (s cos(theta))`` (the foot at rest on the ground)::
 
         c = (F* - F_d) (s cos(theta))^2 / (-y')          [N m s/rad]
+
+    With Table 4's linear spring (``spring="linear"``, ``constant-force-linear``) the spring's
+    foot force is ``k_lin varphi / (s cos(theta))`` (Eq 25) in place of ``F_d``.
         c_cmd = clip(c - c_p, c_min, c_max)
         ratchet = engaged from the inversion point on (latched)
 
@@ -253,14 +256,19 @@ class ConstantForce(HeuristicPolicy):
         if not 0.0 < stroke_fraction <= 1.0:
             raise ValueError(f"stroke_fraction = {stroke_fraction!r} must be in (0, 1]")
         super().__init__(params, **kwargs)
-        if self.spring != "vrd":
-            raise ValueError("the constant-force law needs the VRD's constant drum force; "
-                             f"spring = {self.spring!r}")
+        if self.spring not in ("vrd", "linear"):
+            raise ValueError("the constant-force law needs the VRD's drum force or the linear "
+                             f"spring's torque; spring = {self.spring!r} is not one of vrd, linear")
         self.stroke_fraction = float(stroke_fraction)
         self.mass_kg = float(mass_kg) if mass_kg is not None else self.params.lander_mass_kg
         if not self.mass_kg > 0.0:
             raise ValueError(f"mass_kg = {mass_kg!r} must be positive")
         self.drum_force = self.params.design_foot_force_N
+        # k_lin of Eq 25 [N m/rad] (0 for the VRD, whose spring force is the drum's F_d)
+        self.spring_rate = 0.0
+        if self.spring == "linear":
+            linear = self.params.replace(spring_model="linear")  # the design's, or Table 4's
+            self.spring_rate = linear.spring_torque_parameters()[1]
 
     def reset(self, n: int = 1) -> None:
         super().reset(n)
@@ -282,9 +290,17 @@ class ConstantForce(HeuristicPolicy):
         left = np.maximum(self.stroke_fraction * self.stroke - travelled, 1e-3)
         a_req = v * v / (2.0 * left)
         force = (self.mass_kg * self.mass_factor / 3.0) * (self.gravity + a_req)
-        c = (force - self.drum_force) * m["lever"] ** 2 / np.maximum(v, _V_EPS)
+        c = (force - self.spring_foot_force(m)) * m["lever"] ** 2 / np.maximum(v, _V_EPS)
         # after the inversion point the ratchet holds the leg; the damper stays open
         return np.where(self.latched | (v <= 0.0), self.c_passive, c)
+
+    def spring_foot_force(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        """The spring's quasi-static vertical foot force [N]: the drum's ``F_d`` for the VRD;
+        ``k_lin varphi / (s cos(theta))`` for the linear spring (Eq 25's torque over the
+        lever), which grows over the stroke, so the damper adds less as the leg deflects."""
+        if self.spring == "vrd":
+            return np.full(self.n, self.drum_force)
+        return self.spring_rate * np.maximum(m["phi"], 0.0) / np.maximum(m["lever"], 1e-6)
 
     def ratchet(self, m: dict[str, np.ndarray]) -> np.ndarray:
         return self.ratchet_at_inversion(m)

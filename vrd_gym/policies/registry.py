@@ -169,6 +169,10 @@ register("ratchet-at-inversion-linear", "vrd_gym.policies.heuristics:RatchetAtIn
          group="heuristics", spring="linear",
          description="linear spring (Eq 25), passive damping, ratchet engaged at the inversion "
                      "point")
+register("constant-force-linear", "vrd_gym.policies.heuristics:ConstantForce",
+         group="heuristics", spring="linear",
+         description="linear spring (Eq 25), damping for the constant foot force that stops "
+                     "in the stroke, then ratchet")
 register("skyhook-ratchet-linear", "vrd_gym.policies.heuristics:Skyhook", group="heuristics",
          c_sky=2.0, ratchet=True, spring="linear",
          description="linear spring (Eq 25), clipped skyhook, ratchet engaged at inversion")
