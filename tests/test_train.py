@@ -220,7 +220,8 @@ def test_dagger_on_the_linear_leg_distils_its_own_law(tmp_path):
     # the linear leg's teacher at the design's mass is its law, told a heavy mass better
     cfg = EnvConfig(spring="linear")
     law = make_policy("constant-force-linear")
-    assert rollout(KnownMassTeacher(spring="linear"), cfg).returns[0] == rollout(law, cfg).returns[0]
+    teacher = KnownMassTeacher(spring="linear")
+    assert rollout(teacher, cfg).returns[0] == rollout(law, cfg).returns[0]
     heavy = EnvConfig(spring="linear", domain={"lander_mass_kg": 1.8})
     assert rollout(KnownMassTeacher(spring="linear"), heavy).returns[0] > \
         rollout(law, heavy).returns[0]
