@@ -1,0 +1,69 @@
+"""Why the planar benchmark's landings fail: are the failure flags real, and which touchdown
+condition drives them (docs/planar_env.md, "Why the landings fail").
+
+1. Run-on check: the first 16 seeded landings (seeds 100-115, as ``rollout(..., seed=100)``
+   draws them) of ``slopes`` and ``lunar``, passive (dampers open) and with the ratchets
+   engaged, simulated for 3 s, past the point where the environment would end: does every
+   flagged tip-over end with the lander past 90 deg of pitch and its chassis on the ground?
+2. Ablation: 48 seeded landings per variant of each domain (a condition set to 0 or every range
+   halved), 1.5 s: the share that tips over or crashes.
+
+    python -m experiments.planar_failure_audit
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vrd_gym.envs.planar.domain import PLANAR_DOMAINS, PlanarDomain
+from vrd_gym.simulation_planar import simulate_planar_batch
+
+SEED = 100
+
+
+def draws(spec, n):
+    domain = PlanarDomain(spec)
+    return [domain.sample(np.random.default_rng(SEED + i)) for i in range(n)]
+
+
+def run_on(name):
+    params = draws(name, 16)
+    for ratchet in (False, True):
+        ms = simulate_planar_batch(params, duration_s=3.0, ratchet=ratchet)
+        tipped = [m for m in ms if m.tipped_over]
+        real = [m for m in tipped if m.crashed and np.degrees(m.max_pitch) > 90.0]
+        failed = sum(m.tipped_over or m.crashed for m in ms)
+        pitch = [np.degrees(m.max_pitch) for m in tipped]
+        print(f"{name:8s} {'ratchets' if ratchet else 'passive':8s} failed {failed:2d}/16, "
+              f"tipped {len(tipped):2d}, of which past 90 deg and crashed {len(real):2d}; "
+              f"max pitch of the tipped {min(pitch, default=np.nan):.0f}-"
+              f"{max(pitch, default=np.nan):.0f} deg")
+
+
+def ablation(name, n=48):
+    base = dict(PLANAR_DOMAINS[name])
+    variants = {
+        "as defined": {},
+        "drop 0.3 m": {"drop_height_m": 0.3},
+        "no pitch rate": {"touchdown_pitch_rate_deg_s": 0.0},
+        "slope only": {"touchdown_pitch_rate_deg_s": 0.0, "touchdown_pitch_deg": 0.0,
+                       "touchdown_horizontal_velocity_m_s": 0.0},
+        "level ground": {"slope_deg": 0.0},
+        "every range halved": {"slope_deg": (-7.5, 7.5), "touchdown_pitch_rate_deg_s": (-15, 15),
+                               "touchdown_pitch_deg": (-5, 5),
+                               "touchdown_horizontal_velocity_m_s": (-0.25, 0.25)},
+    }
+    for label, change in variants.items():
+        params = draws({**base, **change}, n)
+        row = []
+        for ratchet in (False, True):
+            ms = simulate_planar_batch(params, duration_s=1.5, ratchet=ratchet)
+            row.append(sum(m.tipped_over or m.crashed for m in ms))
+        print(f"{name:8s} {label:20s} failed passive {row[0]:2d}/{n}, ratchets {row[1]:2d}/{n}")
+
+
+if __name__ == "__main__":
+    for domain in ("slopes", "lunar"):
+        run_on(domain)
+    for domain in ("slopes", "lunar"):
+        ablation(domain)
