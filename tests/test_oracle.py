@@ -199,5 +199,5 @@ def test_the_linear_legs_oracle_starts_from_that_legs_heuristics(tmp_path) -> No
     r = oracle_schedule(p, None, FAST, cache=False)
     heuristics = set(policy_names("heuristics"))
     assert {n for n in r.base_returns if n in heuristics} == {
-        "ratchet-at-inversion-linear", "skyhook-ratchet-linear"}
+        "constant-force-linear", "ratchet-at-inversion-linear", "skyhook-ratchet-linear"}
     assert r.episode_return >= r.best_heuristic[1]
