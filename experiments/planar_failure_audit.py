@@ -8,10 +8,12 @@ condition drives them (docs/planar_env.md, "Why the landings fail").
 2. Ablation: 48 seeded landings per variant of each domain (a condition set to 0 or every range
    halved), 1.5 s: the share that tips over or crashes.
 
-    python -m experiments.planar_failure_audit
+    python -m experiments.planar_failure_audit [--landings 16] [--ablation-landings 48]
 """
 
 from __future__ import annotations
+
+import argparse
 
 import numpy as np
 
@@ -26,15 +28,15 @@ def draws(spec, n):
     return [domain.sample(np.random.default_rng(SEED + i)) for i in range(n)]
 
 
-def run_on(name):
-    params = draws(name, 16)
+def run_on(name, n=16):
+    params = draws(name, n)
     for ratchet in (False, True):
         ms = simulate_planar_batch(params, duration_s=3.0, ratchet=ratchet)
         tipped = [m for m in ms if m.tipped_over]
         real = [m for m in tipped if m.crashed and np.degrees(m.max_pitch) > 90.0]
         failed = sum(m.tipped_over or m.crashed for m in ms)
         pitch = [np.degrees(m.max_pitch) for m in tipped]
-        print(f"{name:8s} {'ratchets' if ratchet else 'passive':8s} failed {failed:2d}/16, "
+        print(f"{name:8s} {'ratchets' if ratchet else 'passive':8s} failed {failed:2d}/{n}, "
               f"tipped {len(tipped):2d}, of which past 90 deg and crashed {len(real):2d}; "
               f"max pitch of the tipped {min(pitch, default=np.nan):.0f}-"
               f"{max(pitch, default=np.nan):.0f} deg")
@@ -62,8 +64,23 @@ def ablation(name, n=48):
         print(f"{name:8s} {label:20s} failed passive {row[0]:2d}/{n}, ratchets {row[1]:2d}/{n}")
 
 
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--landings", type=int, default=16,
+                        help="seeded landings of the run-on check per domain (default 16)")
+    parser.add_argument("--ablation-landings", type=int, default=48,
+                        help="seeded landings per variant of the ablation (default 48)")
+    args = parser.parse_args(argv)
+    for option, value in (("--landings", args.landings),
+                          ("--ablation-landings", args.ablation_landings)):
+        if value < 1:
+            parser.error(f"{option} must be at least 1; got {value}")
+    for domain in ("slopes", "lunar"):
+        run_on(domain, args.landings)
+    for domain in ("slopes", "lunar"):
+        ablation(domain, args.ablation_landings)
+    return 0
+
+
 if __name__ == "__main__":
-    for domain in ("slopes", "lunar"):
-        run_on(domain)
-    for domain in ("slopes", "lunar"):
-        ablation(domain)
+    raise SystemExit(main())
