@@ -130,6 +130,16 @@ def _check_agents_dir(args: Any) -> None:
                          "(a sub-folder with a model.zip)")
 
 
+def _suite_groups(args: Any) -> tuple[Any, list[Any]]:
+    """The suite ``--env`` names and the groups ``--suite`` picks from it (ValueError naming
+    ``--suite`` on a bad pick)."""
+    suite = SUITES[args.env]
+    try:
+        return suite, suite.resolve(args.suite)
+    except ValueError as exc:
+        raise ValueError(f"--suite: {exc}") from None
+
+
 def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
     """Run the benchmark from parsed :func:`add_arguments` options; raises ValueError on a bad
     option value (with the option's name), every one before anything runs: the groups, the
@@ -141,11 +151,7 @@ def run_from_args(args: Any, command: str = "vrd-gym evaluate") -> int:
     if args.task_episodes < 1:
         raise ValueError(f"--task-episodes: must be at least 1; got {args.task_episodes}")
     check_backend_args(args)
-    suite = SUITES[args.env]
-    try:
-        groups = suite.resolve(args.suite)
-    except ValueError as exc:
-        raise ValueError(f"--suite: {exc}") from None
+    suite, groups = _suite_groups(args)
     _check_agents_dir(args)
     if args.out is not None:
         check_writable_folder(args.out, "--out")
@@ -199,11 +205,7 @@ def run_oracle_from_args(args: Any) -> int:
                          f"{args.env!r}: the planar oracle runs within `vrd-gym evaluate --env "
                          "planar --policies planar-oracle`, cached per landing")
     check_backend_args(args)
-    suite = SUITES[args.env]
-    try:
-        groups = suite.resolve(args.suite)
-    except ValueError as exc:
-        raise ValueError(f"--suite: {exc}") from None
+    suite, groups = _suite_groups(args)
     try:
         oracle = OraclePolicy(spring=args.spring)
     except ValueError as exc:
