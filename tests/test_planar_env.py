@@ -93,7 +93,7 @@ def test_gymnasium_check_env_warnings_as_errors(kwargs):
 
 def test_random_steps_script_smoke():
     assert random_steps_planar.main(["--steps", "5000", "--envs", "8"]) == 0
-    assert random_steps_planar.extreme_domain("slopes")["slope_deg"] == {"choices": [-15.0, 15.0]}
+    assert random_steps_planar.extreme_domain("slopes")["slope_deg"] == {"choices": [-10.0, 10.0]}
 
 
 @pytest.mark.slow

@@ -250,8 +250,10 @@ class PlanarLevelling(PlanarConstantForce):
 
     Args:
         k_rate: ``k_rate`` [N m s/rad per rad/s]; negative softens the side going down
-            instead (the leg that strikes first gives way) (tuned on the training seeds of
-            ``flat`` and ``slopes``: ``experiments/tune_planar_heuristics.py``).
+            instead (the leg that strikes first gives way). The registered
+            ``planar-levelling`` has ``k_rate=0``: on the training seeds of ``flat`` and
+            ``slopes`` (``experiments/tune_planar_heuristics.py``) no shift beat none, and the
+            lock on the turn is what the gyro adds.
         lock_on_turn: lock both ratchets when the rotation turns.
         rate_deadband: see above [rad/s].
         stroke_fraction, other arguments: see :class:`PlanarConstantForce`.
@@ -261,7 +263,7 @@ class PlanarLevelling(PlanarConstantForce):
     description = "per-leg constant force shifted against the pitch rate (gyro), ratchets " \
                   "locked when the rotation turns"
 
-    def __init__(self, params: LanderParams | None = None, *, k_rate: float = 0.05,
+    def __init__(self, params: LanderParams | None = None, *, k_rate: float = 0.0,
                  lock_on_turn: bool = True, rate_deadband: float = 0.15, **kwargs: Any):
         if not (isinstance(k_rate, (int, float)) and math.isfinite(k_rate)):
             raise ValueError(f"k_rate = {k_rate!r} must be a finite number [N m s/rad per "

@@ -186,11 +186,11 @@ register("oracle-linear", "vrd_gym.policies.oracle:OraclePolicy", group="oracles
 # (vrd_gym.policies.planar; gains of experiments/tune_planar_heuristics.py) and its oracle
 # (vrd_gym.policies.oracle.planar); its passive designs are registered above.
 # `python -m experiments.tune_planar_heuristics` (24 training landings per domain of flat and
-# slopes, seeds from 910000): stroke_fraction 0.6 best of 0.6-1.0; then k_rate 0.05 with the
+# slopes, seeds from 910000): stroke_fraction 0.6 best of 0.6-1.0; then k_rate 0 with the
 # ratchets locked on the turn best of -0.2..0.1
 register("planar-constant-force", "vrd_gym.policies.planar:PlanarConstantForce",
          group="heuristics", env_id=PLANAR_ENV_ID, stroke_fraction=0.6)
 register("planar-levelling", "vrd_gym.policies.planar:PlanarLevelling", group="heuristics",
-         env_id=PLANAR_ENV_ID, stroke_fraction=0.6, k_rate=0.05, lock_on_turn=True)
+         env_id=PLANAR_ENV_ID, stroke_fraction=0.6, k_rate=0.0, lock_on_turn=True)
 register("planar-oracle", "vrd_gym.policies.oracle.planar:PlanarOraclePolicy", group="oracles",
          env_id=PLANAR_ENV_ID)

@@ -31,16 +31,28 @@ __all__ = [
     "LEG_FIELDS",
     "PLANAR_DOMAINS",
     "PLANAR_FIELDS",
+    "SKID_FRICTION",
     "SLOPE_DESIGN_LIMIT_DEG",
     "PlanarDomain",
 ]
 
 #: The steepest slope the lander is designed for [deg], either way (leg 1 or legs 2-3
-#: downhill). Below the static tipping slope of the Table 2 lander with legs 2-3 downhill
-#: (21.3 deg, ``PlanarLanderParams.static_tipping_slope_rad("legs23")``) by a third, the margin
-#: landing requirements keep between the design slope and the static limit (the dynamic
-#: landing tips far earlier than the static limit).
-SLOPE_DESIGN_LIMIT_DEG = 15.0
+#: downhill): the slope below which a window of foot friction exists, with a margin, in which
+#: the lander both stands and strokes. It stands (does not slide away) from mu = tan|alpha|
+#: (0.18 at 10 deg); its uphill leg strokes only below the wedge's lock (docs/model.md §10,
+#: the foot sticks and the leg becomes a strut), which on a slope comes with the leg's angle to
+#: the ground's normal, at about cot(|theta_0| + |alpha|) (0.39 at 10 deg, 0.29 at 15 deg;
+#: the window closes at (90 deg - |theta_0|) / 2 = 15.5 deg for Table 2's leg). A vertical,
+#: level touchdown with the ratchets engaged strokes and stands on +-10 deg for mu 0.2-0.38
+#: and locks and tumbles from 0.42 (``python -m experiments.planar_failure_audit``,
+#: docs/planar_env.md "The friction window").
+SLOPE_DESIGN_LIMIT_DEG = 10.0
+
+#: The foot friction of the sloped domains: inside the window of ``SLOPE_DESIGN_LIMIT_DEG``
+#: (above tan 10 deg = 0.176, below the uphill leg's lock, about 0.385), the friction of a
+#: smooth foot pad or skid. Higher friction (a regolith's internal friction, 0.5-0.8) would lock
+#: the uphill leg on most slopes, and every policy would tumble alike.
+SKID_FRICTION: tuple[float, float] = (0.2, 0.35)
 
 LEG_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(LanderParams))
 PLANAR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(PlanarLanderParams)
@@ -52,8 +64,7 @@ _SLOPES: dict[str, Any] = {
     "touchdown_horizontal_velocity_m_s": (-0.5, 0.5),
     "touchdown_pitch_deg": (-10.0, 10.0),
     "touchdown_pitch_rate_deg_s": (-30.0, 30.0),
-    # enough friction for the lander to stand on the steepest slope (tan 15 deg = 0.27)
-    "ground_friction": (0.3, 0.6),
+    "ground_friction": SKID_FRICTION,
 }
 
 #: Named domains of the planar lander: parameter -> value, (low, high) range or {"choices"}.
@@ -64,9 +75,9 @@ PLANAR_DOMAINS: dict[str, dict[str, Any]] = {
     "flat": dict(TABLE5_RANGES),
     "slopes": dict(_SLOPES),
     # the Moon: its gravity, and a dissipative regolith (the plastic soil, restitution 0.2-0.5)
-    # with a regolith's friction (internal friction angles of 30-40 deg)
+    # under the same skid feet
     "lunar": {**_SLOPES, "gravity_m_s2": "moon", "soil_model": "plastic",
-              "soil_restitution": (0.2, 0.5), "ground_friction": (0.5, 0.8)},
+              "soil_restitution": (0.2, 0.5)},
     # a comet or an asteroid: gravity 1e-4 to 1e-2 m/s^2 (67P and Ryugu near 2e-4 and 1e-4,
     # Eros 6e-3), touchdown at 0.1-1 m/s (Philae's was 1 m/s), a slow horizontal drift, no
     # pitch rate (the fall from release lasts minutes: a rate would spin the lander many turns)
@@ -75,12 +86,12 @@ PLANAR_DOMAINS: dict[str, dict[str, Any]] = {
         "touchdown_velocity_m_s": (0.1, 1.0),
         "slope_deg": (-SLOPE_DESIGN_LIMIT_DEG, SLOPE_DESIGN_LIMIT_DEG),
         # (slow enough that the lander always approaches a slope: the normal speed at
-        # touchdown stays positive, 0.1 cos 15 - 0.1 sin 15 > 0)
+        # touchdown stays positive, 0.1 cos 10 - 0.1 sin 10 > 0)
         "touchdown_horizontal_velocity_m_s": (-0.1, 0.1),
         "touchdown_pitch_deg": (-10.0, 10.0),
         "soil_model": "plastic",
         "soil_restitution": (0.3, 0.9),
-        "ground_friction": (0.3, 0.6),
+        "ground_friction": SKID_FRICTION,
     },
 }
 

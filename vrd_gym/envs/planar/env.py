@@ -167,17 +167,19 @@ class VRDPlanarLanderEnv(LanderEnvBase, gym.Env[np.ndarray, np.ndarray]):
     * `"nominal"`: Table 2 (vertical, level, flat; nothing drawn).
     * `"flat"`: vertical and level on flat ground, the first environment's task: Table 5's
       ranges of chassis mass, gravity, ground stiffness and friction.
-    * `"slopes"`: slope uniform in [-15, 15] deg (`SLOPE_DESIGN_LIMIT_DEG`; > 0 puts leg 1
+    * `"slopes"`: slope uniform in [-10, 10] deg (`SLOPE_DESIGN_LIMIT_DEG`; > 0 puts leg 1
       downhill, the 1-2 landing mode; < 0 legs 2-3, the 2-1 mode), horizontal velocity in
-      [-0.5, 0.5] m/s, pitch in [-10, 10] deg, pitch rate in [-30, 30] deg/s, friction in
-      [0.3, 0.6] (enough to stand on the steepest slope), Earth's gravity and Table 2's drop.
-    * `"lunar"`: `slopes` with the Moon's gravity (1.62 m/s^2), a dissipative regolith (the
-      `plastic` soil, restitution in [0.2, 0.5]) and friction in [0.5, 0.8].
+      [-0.5, 0.5] m/s, pitch in [-10, 10] deg, pitch rate in [-30, 30] deg/s, foot friction in
+      [0.2, 0.35] (`SKID_FRICTION`: enough to stand on the design slope, below the friction
+      that locks the uphill leg, docs/planar_env.md "The friction window"), Earth's gravity
+      and Table 2's drop.
+    * `"lunar"`: `slopes` with the Moon's gravity (1.62 m/s^2) and a dissipative regolith (the
+      `plastic` soil, restitution in [0.2, 0.5]).
     * `"small-body"`: a comet or an asteroid: gravity in [1e-4, 1e-2] m/s^2, touchdown speed in
-      [0.1, 1] m/s (Philae's was 1 m/s), slope in [-15, 15] deg, horizontal drift in [-0.1, 0.1]
+      [0.1, 1] m/s (Philae's was 1 m/s), slope in [-10, 10] deg, horizontal drift in [-0.1, 0.1]
       m/s, pitch in [-10, 10] deg and no pitch rate (the fall from release lasts minutes), the
-      plastic soil with restitution in [0.3, 0.9], friction in [0.3, 0.6]. The danger is
-      bouncing away.
+      plastic soil with restitution in [0.3, 0.9], foot friction in [0.2, 0.35]. The danger
+      is bouncing away.
     * a mapping of field names (flat: leg and planar fields mixed) to a value, a `(low, high)`
       range or `{"choices": [...]}`, e.g. `{"slope_deg": (-20, 20), "gravity_m_s2": "mars"}`.
 
