@@ -4,7 +4,8 @@
 #       --config agents/hyperparams/ppo-planar-residual.yml
 # The training domain spans the benchmark's slopes and lunar landings without being either:
 # the slopes' touchdowns (slope, horizontal velocity, pitch, pitch rate), gravity from the
-# Moon's to the Earth's, either soil (the paper's or the plastic regolith), friction 0.3-0.8.
+# Moon's to the Earth's, either soil (the paper's or the plastic regolith), foot friction
+# 0.15-0.4 (around the domains' skid friction, 0.2-0.35).
 # Its evaluation seeds are agents.train's (from 900000), the benchmark's never.
 vrd_gym/VRDPlanarLander-v0:
   n_envs: 64
@@ -15,13 +16,13 @@ vrd_gym/VRDPlanarLander-v0:
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   env_kwargs:
     domain:
-      slope_deg: [-15.0, 15.0]
+      slope_deg: [-10.0, 10.0]
       touchdown_horizontal_velocity_m_s: [-0.5, 0.5]
       touchdown_pitch_deg: [-10.0, 10.0]
       touchdown_pitch_rate_deg_s: [-30.0, 30.0]
       gravity_m_s2: [1.62, 9.81]
       soil_model: {choices: [paper, plastic]}
-      ground_friction: [0.3, 0.8]
+      ground_friction: [0.15, 0.4]
   # The correction moves each leg group's damping command by at most 1 (half the range) and
   # leaves the law's ratchets as they are. The law acts at every control step (inside the
   # frame skip), the correction is held for 4.

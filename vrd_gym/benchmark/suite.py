@@ -185,7 +185,7 @@ def _planar_oracle(leg: str) -> str:
 #: The planar suite's groups: (name, title, first seed).
 PLANAR_GROUPS: tuple[tuple[str, str, int], ...] = (
     ("flat", "Flat: vertical and level, Table 5's ranges", 100_000),
-    ("slopes", "Slopes to 15 deg both ways, horizontal velocity, pitch and pitch rate", 200_000),
+    ("slopes", "Slopes to 10 deg both ways, horizontal velocity, pitch and pitch rate", 200_000),
     ("lunar", "Lunar: slopes, Moon gravity, plastic regolith", 300_000),
     ("small-body", "Small body: comet or asteroid gravity, 0.1-1 m/s touchdown", 400_000),
 )
