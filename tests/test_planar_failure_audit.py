@@ -20,7 +20,7 @@ def test_the_audit_counts_failures_of_every_variant(capsys):
         assert int(real) <= int(tipped) <= int(failed) <= 2
     variants = re.findall(r"failed passive\s+(\d+)/2, ratchets\s+(\d+)/2", out)
     assert len(variants) == 16  # two domains, eight variants
-    window = re.findall(r"slope ([+-]\s*\d+\.\d) deg: (.*)", out)
+    window = re.findall(r"slope\s+([+-]\d+\.\d) deg: (.*)", out)
     assert len(window) == 5
     zero = dict(window)["+0.0"]
     assert zero.startswith("0.10 ok")  # the level touchdown strokes on a slippery foot
