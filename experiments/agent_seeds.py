@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -104,8 +105,11 @@ def markdown(result: dict[str, Any]) -> list[str]:
               "| per seed |", "|---|---|---:|---:|---:|---:|---|"]
     for s in result["iqm"]:
         per = ", ".join(f"{d:+.3f}" for d in s["per_seed"])
+        # one landing per group (the nominal drop): no interval over the landings, exact
+        landings = ("exact" if not (math.isfinite(s["ci_low"]) and math.isfinite(s["ci_high"]))
+                    else f"[{s['ci_low']:+.3f}, {s['ci_high']:+.3f}]")
         lines.append(f"| {s['variant']} | {s['scenario']} | {s['seeds']} | {s['iqm']:+.3f} | "
-                     f"[{s['ci_low']:+.3f}, {s['ci_high']:+.3f}] | "
+                     f"{landings} | "
                      f"[{s['seeds_ci_low']:+.3f}, {s['seeds_ci_high']:+.3f}] | {per} |")
     return lines
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -34,6 +35,7 @@ from agents.train import (  # noqa: E402
     residual_spec,
     train,
 )
+from experiments.agent_seeds import markdown as seeds_markdown  # noqa: E402
 from experiments.agent_seeds import run as seeds_run  # noqa: E402
 from experiments.policy_envelope import main as envelope  # noqa: E402
 
@@ -353,3 +355,15 @@ def test_shipped_agents_are_found_for_their_own_environment(tmp_path):
     assert list(shipped_agents(tmp_path)) == ["lander", "planar"]
     assert list(shipped_agents(tmp_path, ENV_ID)) == ["lander"]
     assert list(shipped_agents(tmp_path, PLANAR_ENV_ID)) == ["planar"]
+
+
+def test_agent_seeds_markdown_says_exact_for_a_one_landing_group():
+    row = {"agent": "v/seed0", "train_eval": -1.0, "scenario": "nominal", "heuristic": "h",
+           "difference": 0.0, "n_pairs": 1, "ci_low": math.nan, "ci_high": math.nan,
+           "verdict": "level with"}
+    summary = {"variant": "v", "scenario": "nominal", "seeds": 1, "iqm": 0.0,
+               "ci_low": math.nan, "ci_high": math.nan, "seeds_ci_low": 0.0,
+               "seeds_ci_high": 0.0, "per_seed": [0.0]}
+    text = "\n".join(seeds_markdown({"rows": [row], "iqm": [summary], "picks": {"v": "v/seed0"}}))
+    assert "nan" not in text
+    assert "| exact |" in text
