@@ -8,11 +8,13 @@ Every agent of ``agents/pretrained`` was trained on the Table 5 ranges of chassi
 (0-0.6), drop heights of 0.1-1 m and noise-free sensors. Each condition here draws the Table 5
 ranges as the benchmark's ``table5`` group does (H = 0.5 m) but moves one setting outside
 them: heavier and lighter landers, stiffer and softer ground, lower and higher gravity, a higher
-drop, noisy sensors. Each agent is compared with the best heuristic of its own leg in that
-condition (the heuristic of that leg with the highest mean return there) on the same landings:
-the difference of mean returns with its paired bootstrap 95 % interval
-(:func:`vrd_gym.benchmark.against_best_heuristics`). A slower damper (a lag between the command
-and the damping) is not a setting of the environment, so it is not among the conditions.
+drop, noisy sensors, a slower damper. Each agent is compared with the best heuristic of its own
+leg in that condition (the heuristic of that leg with the highest mean return there) on the
+same landings: the difference of mean returns with its paired bootstrap 95 % interval
+(:func:`vrd_gym.benchmark.against_best_heuristics`). The slower damper is the environment's
+first-order lag between the command and the damping (``damper_time_constant``, off in
+training): 20 ms, the slow end of the few to tens of milliseconds a magnetorheological damper
+takes.
 
 Writes ``generalisation.md`` (the table), ``generalisation.csv`` and ``generalisation.json``
 to ``--out``.
@@ -53,6 +55,8 @@ CONDITIONS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("sensor-noise", "sensor noise 0.02 of each channel's scale (trained: none)",
      {"sensor_noise": 0.02}),
     ("more-sensor-noise", "sensor noise 0.05 (trained: none)", {"sensor_noise": 0.05}),
+    ("slower-damper", "damper lag 20 ms (trained: none, the command acts at once)",
+     {"damper_time_constant": 0.02}),
 )
 
 #: The seed of the first landing of every condition (apart from the benchmark's).
