@@ -53,11 +53,13 @@ from typing import Any
 import numpy as np
 import yaml
 
+from vrd_gym import ENV_ID
 from vrd_gym.benchmark import METRICS, SUITE, evaluate
 from vrd_gym.benchmark.stats import iqm_interval
 from vrd_gym.envs import EnvConfig
 from vrd_gym.jsonsafe import json_safe
 
+from .distil import distil
 from .train import TrainConfig, algorithm_class, load_hyperparams, train
 
 __all__ = ["SweepSpec", "expand", "load_sweep", "main", "run_sweep", "summarise_trials"]
@@ -73,6 +75,13 @@ GRID_KEYS = ("algo", "seed", "env", "timesteps", "hyperparams", "overrides", "n_
 EVAL_KEYS = ("episodes", "evaluations", "groups", "group_episodes", "replay_buffer")
 #: The forms of an override that is searched: a grid of values, or a distribution to draw.
 SEARCH_FORMS = ("grid_search", "choice", "uniform", "loguniform", "randint")
+#: The algorithm name of a DAgger trial (:func:`agents.distil.distil`, the student of a law
+#: taught by the law told the parameters), its default configuration file and the overrides that
+#: are DAgger's settings (the arguments of ``distil``), not rl-zoo3 hyperparameters.
+DAGGER = "dagger"
+DAGGER_CONFIG = "dagger-mass.yml"
+DAGGER_SETTINGS = ("iterations", "decisions", "epochs", "batch_size", "learning_rate",
+                   "teacher_delay", "deadband_quantile")
 #: What a trial reports: ``eval/<metric>`` of each periodic evaluation, and at the end
 #: ``benchmark/<group>/<metric>`` (the benchmark's metrics, :data:`METRICS`).
 DEFAULT_METRIC = "eval/return_mean"
@@ -216,7 +225,7 @@ def _check_grid(where: str, grid: Any, spec: SweepSpec) -> dict[str, Any]:
     out: dict[str, Any] = {"algo": [str(a).lower() for a in _list(grid["algo"])]}
     for algo in out["algo"]:
         try:
-            algorithm_class(algo)
+            algorithm_class("ppo" if algo == DAGGER else algo)  # DAgger's student is a PPO policy
         except ValueError as exc:
             raise _error(f"{where}.algo", str(exc)) from None
         except ImportError:
@@ -234,7 +243,8 @@ def _check_grid(where: str, grid: Any, spec: SweepSpec) -> dict[str, Any]:
     files: dict[str, Path] = {}
     for algo in out["algo"]:
         given = grid.get("hyperparams")
-        path = Path(given) if given else HYPERPARAMS_DIR / f"{algo}.yml"
+        path = Path(given) if given else HYPERPARAMS_DIR / (
+            DAGGER_CONFIG if algo == DAGGER else f"{algo}.yml")
         if given and not path.is_absolute() and not path.is_file():
             path = ROOT / path  # relative to the repository's root
         if not path.is_file():
@@ -262,8 +272,23 @@ def _check_grid(where: str, grid: Any, spec: SweepSpec) -> dict[str, Any]:
             elif form == "loguniform" and arg[0] <= 0:
                 raise _error(f"{where}.overrides.{key}.loguniform", f"low must be > 0; got "
                              f"{arg[0]!r}")
+    for key in DAGGER_SETTINGS:
+        if key in overrides and out["algo"] != [DAGGER]:
+            raise _error(f"{where}.overrides.{key}", "a setting of DAgger: only in a grid whose "
+                         "algo is dagger alone")
     out["overrides"] = dict(overrides)
     return out
+
+
+def _dagger_budget(hp: Mapping[str, Any], settings: dict[str, Any],
+                   timesteps: int | None) -> int:
+    """A DAgger trial's decisions (iterations x decisions x landers); a budget given in
+    decisions sets ``decisions`` per iteration to fit it (at least one)."""
+    iterations = int(settings.setdefault("iterations", 10))
+    n_envs = int(hp.get("n_envs", 1))
+    if timesteps is not None:
+        settings["decisions"] = max(1, timesteps // (iterations * n_envs))
+    return iterations * int(settings.setdefault("decisions", 256)) * n_envs
 
 
 # ========================================================================== the trials ==
@@ -290,8 +315,15 @@ def expand(spec: SweepSpec, *, timesteps: int | None = None) -> list[dict[str, A
                 for _ in range(spec.num_samples if drawn else 1):
                     draws = {k: _draw(rng, v) for k, v in drawn.items()}
                     chosen = {**fixed, **combo, **draws}
-                    hp = {**copy.deepcopy(base), **chosen}
-                    steps = timesteps or budget or int(float(hp["n_timesteps"]))
+                    settings = {k: v for k, v in chosen.items() if k in DAGGER_SETTINGS}
+                    hp = {**copy.deepcopy(base),
+                          **{k: v for k, v in chosen.items() if k not in DAGGER_SETTINGS}}
+                    if grid["n_envs"] is not None:
+                        hp["n_envs"] = grid["n_envs"]
+                    if algo == DAGGER:
+                        steps = _dagger_budget(hp, settings, timesteps or budget)
+                    else:
+                        steps = timesteps or budget or int(float(hp["n_timesteps"]))
                     variant = json.dumps({"grid": gi, "algo": algo, "env": env,
                                           "timesteps": steps, "overrides": chosen},
                                          sort_keys=True, default=str)
@@ -302,6 +334,7 @@ def expand(spec: SweepSpec, *, timesteps: int | None = None) -> list[dict[str, A
                             "env_kwargs": dict(spec.envs[env]), "hyperparams": hp,
                             "hyperparams_file": grid["hyperparams"][algo].name,
                             "overrides": chosen, "n_envs": grid["n_envs"], "variant": variant,
+                            "dagger": dict(settings) if algo == DAGGER else None,
                         })
     return trials
 
@@ -338,6 +371,9 @@ def _trainable(config: dict[str, Any]) -> None:
             final = {**_eval_metrics(info["final_eval"]), **_floats(bench), "done": True}
             tune.report(final, checkpoint=tune.Checkpoint.from_directory(str(resume)))
             return
+    if trial["algo"] == DAGGER:
+        _dagger_trial(trial, options, trial_dir)
+        return
     evaluations = int(options["evaluations"])
     cfg = TrainConfig(trial["algo"], hyperparams=trial["hyperparams"],
                       timesteps=trial["timesteps"], seed=trial["seed"],
@@ -355,12 +391,43 @@ def _trainable(config: dict[str, Any]) -> None:
             tune.report(_eval_metrics(row), checkpoint=tune.Checkpoint.from_directory(folder))
 
     result = train(cfg, on_evaluation=on_evaluation, resume=resume)
-    groups = [SUITE[g] for g in options["groups"]]
-    ev = evaluate([result.policy], groups, episodes=int(options["group_episodes"]))
-    bench = {f"benchmark/{r.scenario}/{k}": v for r in ev.results for k, v in r.metrics.items()}
-    (result.out / "benchmark.json").write_text(json.dumps(json_safe(bench), indent=1))
+    bench = _benchmark(result.policy, result.out, options)
     final = {**_eval_metrics(result.evaluations[-1]), **bench, "done": True}
     tune.report(final, checkpoint=tune.Checkpoint.from_directory(str(result.out)))
+
+
+def _benchmark(policy: Any, out: Path, options: Mapping[str, Any]) -> dict[str, float]:
+    """The benchmark groups' metrics of the final model (``policy``, saved in ``out``; the
+    metrics are written beside it)."""
+    groups = [SUITE[g] for g in options["groups"]]
+    ev = evaluate([policy], groups, episodes=int(options["group_episodes"]))
+    bench = {f"benchmark/{r.scenario}/{k}": v for r in ev.results for k, v in r.metrics.items()}
+    (out / "benchmark.json").write_text(json.dumps(json_safe(bench), indent=1))
+    return bench
+
+
+def _dagger_trial(trial: Mapping[str, Any], options: Mapping[str, Any],
+                  trial_dir: Path) -> None:
+    """A DAgger trial: :func:`agents.distil.distil` from the trial's configuration (written
+    to the trial's folder), every iteration's evaluation reported after the run (DAgger keeps
+    no checkpoint between iterations: an interrupted trial starts again, a minute's work),
+    then the benchmark groups."""
+    from ray import tune  # noqa: PLC0415 - inside a Ray Tune trial
+
+    config = trial_dir / "config.yml"
+    config.write_text(yaml.safe_dump({ENV_ID: trial["hyperparams"]}, sort_keys=False))
+    out = distil(config=config, seed=int(trial["seed"]), env_kwargs=trial["env_kwargs"],
+                 out=trial_dir / "final", eval_episodes=int(options["episodes"]), verbose=0,
+                 command=f"vrd-gym sweep (trial {trial['id']})", **trial["dagger"])
+    with open(out / "evaluations.csv", newline="") as fh:
+        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    for row in rows[:-1]:
+        tune.report(_eval_metrics(row))
+    from vrd_gym.policies import load_agent  # noqa: PLC0415 - needs stable-baselines3
+
+    final = {**_eval_metrics(rows[-1]), **_benchmark(load_agent(out), out, options),
+             "done": True}
+    tune.report(final, checkpoint=tune.Checkpoint.from_directory(str(out)))
 
 
 def _eval_metrics(row: Mapping[str, float]) -> dict[str, float]:

@@ -179,3 +179,47 @@ def test_a_failed_trial_is_reported_and_resumed_from_its_checkpoint(ray_session,
     state = json.loads((storage / "fails" / bad["id"] / "resume" / "state.json").read_text())
     assert state["timesteps"] > 0 and state["evaluations"][0]["timesteps"] == 0
     assert again["trials"][0]["metric"] == good["metric"]  # the finished one is not rerun
+
+
+DAGGER_SWEEP = ROOT / "agents" / "sweeps" / "dagger.yml"
+
+
+def test_the_dagger_sweep_is_the_manifest_s_distillations():
+    trials = expand(load_sweep(DAGGER_SWEEP))
+    assert [(t["algo"], t["env"], t["seed"]) for t in trials] == [
+        ("dagger", "vrd", 0), ("dagger", "vrd", 1), ("dagger", "vrd", 2),
+        ("dagger", "linear", 0), ("dagger", "linear", 1), ("dagger", "linear", 2)]
+    # DAgger's settings are the distillation's arguments, not rl-zoo3 hyperparameters
+    assert trials[0]["dagger"] == {"iterations": 10, "epochs": 16, "decisions": 256,
+                                   "teacher_delay": 4, "deadband_quantile": 0.99}
+    assert trials[3]["dagger"]["deadband_quantile"] == 1.0
+    assert "deadband_quantile" not in trials[0]["hyperparams"]
+    assert all(t["timesteps"] == 10 * 256 * 64 for t in trials)  # iterations x decisions x landers
+    # a budget sets the decisions per iteration to fit it
+    tiny = expand(load_sweep(DAGGER_SWEEP), timesteps=2048)
+    assert tiny[0]["dagger"]["decisions"] == 3 and tiny[0]["timesteps"] == 10 * 3 * 64
+    with pytest.raises(SweepError, match=r"overrides.teacher_delay: a setting of DAgger"):
+        parse_sweep({"grids": [{"algo": "ppo", "overrides": {"teacher_delay": 4}}]})
+
+
+@pytest.mark.training
+@pytest.mark.optional
+@pytest.mark.slow
+def test_a_dagger_trial_runs_on_ray_and_reports_its_iterations(ray_session, tmp_path, capsys):
+    data = yaml.safe_load(DAGGER_SWEEP.read_text())
+    data["grids"] = [{**data["grids"][1], "seed": [0], "overrides": {
+        **data["grids"][1]["overrides"], "iterations": 2, "epochs": 2}}]
+    data["evaluation"]["groups"] = ["nominal"]
+    sweep = tmp_path / "dagger.yml"
+    sweep.write_text(yaml.safe_dump(data))
+    out = tmp_path / "sweep"
+    assert main(["sweep", str(sweep), "--timesteps", "256", "--eval-episodes", "2",
+                 "--group-episodes", "2", "--out", str(out), "--json"]) == 0
+    (trial,) = json.loads(capsys.readouterr().out)["trials"]
+    assert trial["status"] == "done" and trial["algo"] == "dagger"
+    # iterations 0, 1, 2 and the student with its deadband (the same budget)
+    assert [p["timesteps"] for p in trial["learning_curve"]] == [0, 128, 256]
+    assert trial["metric"] == trial["eval"]["return_mean"]
+    assert math.isfinite(trial["benchmark"]["nominal"]["return_mean"])
+    run = json.loads((Path(trial["model"]) / "run.json").read_text())
+    assert run["method"] == "dagger" and run["dagger"]["iterations"] == 2
