@@ -1,6 +1,6 @@
 """The landing-stability envelope of each planar policy, run in the planar environment.
 
-    python -m experiments.policy_envelope [--out results/policy_envelope] [--grid 5]
+    python -m experiments.policy_envelope [--out results/policy_envelope] [--grid 9]
         [--policies planar-passive-vrd,planar-constant-force,planar-levelling,planar-oracle]
         (names, or trained agents' folders)
         [--figure docs/figures/policy_envelope.png] [--backend ray] [--json] [--no-cache]
@@ -139,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m experiments.policy_envelope",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/policy_envelope"))
-    ap.add_argument("--grid", type=int, default=5, help="cells per axis (default 5)")
+    ap.add_argument("--grid", type=int, default=9, help="cells per axis (default 9)")
     ap.add_argument("--policies", default=",".join(DEFAULT_POLICIES),
                     help="comma-separated planar policies; the first is the reference")
     ap.add_argument("--figure", type=Path, default=None, help="also write the figure here")
