@@ -82,6 +82,8 @@ DAGGER = "dagger"
 DAGGER_CONFIG = "dagger-mass.yml"
 DAGGER_SETTINGS = ("iterations", "decisions", "epochs", "batch_size", "learning_rate",
                    "teacher_delay", "deadband_quantile")
+#: Those of them that are no rl-zoo3 hyperparameter (batch_size and learning_rate are both).
+DAGGER_ONLY = ("iterations", "decisions", "epochs", "teacher_delay", "deadband_quantile")
 #: What a trial reports: ``eval/<metric>`` of each periodic evaluation, and at the end
 #: ``benchmark/<group>/<metric>`` (the benchmark's metrics, :data:`METRICS`).
 DEFAULT_METRIC = "eval/return_mean"
@@ -272,7 +274,7 @@ def _check_grid(where: str, grid: Any, spec: SweepSpec) -> dict[str, Any]:
             elif form == "loguniform" and arg[0] <= 0:
                 raise _error(f"{where}.overrides.{key}.loguniform", f"low must be > 0; got "
                              f"{arg[0]!r}")
-    for key in DAGGER_SETTINGS:
+    for key in DAGGER_ONLY:
         if key in overrides and out["algo"] != [DAGGER]:
             raise _error(f"{where}.overrides.{key}", "a setting of DAgger: only in a grid whose "
                          "algo is dagger alone")
@@ -315,12 +317,13 @@ def expand(spec: SweepSpec, *, timesteps: int | None = None) -> list[dict[str, A
                 for _ in range(spec.num_samples if drawn else 1):
                     draws = {k: _draw(rng, v) for k, v in drawn.items()}
                     chosen = {**fixed, **combo, **draws}
-                    settings = {k: v for k, v in chosen.items() if k in DAGGER_SETTINGS}
+                    own = DAGGER_SETTINGS if algo == DAGGER else ()
+                    settings = {k: v for k, v in chosen.items() if k in own}
                     hp = {**copy.deepcopy(base),
-                          **{k: v for k, v in chosen.items() if k not in DAGGER_SETTINGS}}
-                    if grid["n_envs"] is not None:
-                        hp["n_envs"] = grid["n_envs"]
+                          **{k: v for k, v in chosen.items() if k not in own}}
                     if algo == DAGGER:
+                        if grid["n_envs"] is not None:  # distil reads it from the file
+                            hp["n_envs"] = grid["n_envs"]
                         steps = _dagger_budget(hp, settings, timesteps or budget)
                     else:
                         steps = timesteps or budget or int(float(hp["n_timesteps"]))
