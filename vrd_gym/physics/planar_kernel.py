@@ -128,6 +128,21 @@ _BETA_FACTOR = 0.75  # 1 - c^2 for legs 2-3: the out-of-plane share of their rad
 
 # ----------------------------------------------------------------------- the dynamics --
 @nb.njit(**INLINE)
+def _feet(x, y, cp, sp, c1, s1, c2, s2, rh, s, sa, ca):
+    """The feet of leg 1 and leg 2 (body frame: along the in-plane radial axis and up; world:
+    x and y) and their distances from the ground plane (docs §3)."""
+    xf1 = rh + s * c1
+    ef1 = s * s1
+    xf2 = _C2 * (rh + s * c2)
+    ef2 = s * s2
+    fx1 = x + xf1 * cp - ef1 * sp
+    fy1 = y + xf1 * sp + ef1 * cp
+    fx2 = x + xf2 * cp - ef2 * sp
+    fy2 = y + xf2 * sp + ef2 * cp
+    return xf1, ef1, xf2, ef2, fx1, fy1, fx2, fy2, sa * fx1 + ca * fy1, sa * fx2 + ca * fy2
+
+
+@nb.njit(**INLINE)
 def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt, sa, ca):
     """Mass matrix and the foot kinematics of the planar lander (docs §3-4).
 
@@ -165,18 +180,8 @@ def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt
     mp1 = ml * a * (a + rh * c1) + jq
     mp2 = -(ml * a * (a + rh * c2) + jq)  # 2 legs x c = -1/2
     # feet
-    rs1 = rh + s * c1
-    rs2 = rh + s * c2
-    xf1 = rs1
-    ef1 = s * s1
-    xf2 = _C2 * rs2
-    ef2 = s * s2
-    fx1 = x + xf1 * cp - ef1 * sp
-    fy1 = y + xf1 * sp + ef1 * cp
-    fx2 = x + xf2 * cp - ef2 * sp
-    fy2 = y + xf2 * sp + ef2 * cp
-    d1 = sa * fx1 + ca * fy1
-    d2 = sa * fx2 + ca * fy2
+    xf1, ef1, xf2, ef2, fx1, fy1, fx2, fy2, d1, d2 = _feet(x, y, cp, sp, c1, s1, c2, s2, rh, s,
+                                                           sa, ca)
     dpx1 = -ef1 * cp - xf1 * sp
     dpy1 = -ef1 * sp + xf1 * cp
     dpx2 = -ef2 * cp - xf2 * sp
@@ -809,6 +814,17 @@ def _solve5_last(f, b4):
     return x0, x1, x2, x3, x4
 
 
+@nb.njit(**INLINE)
+def _may_rub(sc, j):
+    """Whether lander ``j`` may have friction at a foot in this substep: a friction coefficient
+    and a foot below the ground plane (the feet's distances as :func:`_geometry` computes them;
+    a foot at or above the plane has no normal force, so no friction, whatever its velocity)."""
+    d1, d2 = _feet(sc[R.S_X, j], sc[R.S_Y, j], sc[R.CP, j], sc[R.SP, j], sc[R.C1, j],
+                   sc[R.S1, j], sc[R.C2, j], sc[R.S2, j], sc[R.RH, j], sc[R.S, j], sc[R.SA, j],
+                   sc[R.CA, j])[8:]
+    return sc[R.MU, j] != 0.0 and (d1 < 0.0 or d2 < 0.0)
+
+
 @_cached
 def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
@@ -893,8 +909,17 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
                                               laws.preload_torque(phi1, pre, f), sc[R.DRUM1, j])
             sc[R.MK2, j] = laws.spring_select(code, phi2, klin * phi2,
                                               laws.preload_torque(phi2, pre, f), sc[R.DRUM2, j])
+        # friction acts only through a foot in the ground (docs §6): a block whose feet are all
+        # above it (or without friction) takes the kick without the friction's solve
+        friction = False
         for j in range(m):
-            _kick(sc, j, dt)
+            friction = friction or _may_rub(sc, j)
+        if friction:
+            for j in range(m):
+                _kick(sc, j, dt, True)
+        else:
+            for j in range(m):
+                _kick(sc, j, dt, False)
         for j in range(m):  # the metrics of the state reached, from the kick's geometry
             _position_metrics(sc, j, sc[R.O_NC, j], sc[R.O_D1, j], sc[R.O_D2, j],
                               sc[R.O_MARGIN, j], sc[R.O_DMIN, j], sc[R.O_SPEED2, j])
@@ -934,7 +959,75 @@ def _libm_trig(sc, j):
 
 
 @nb.njit(**INLINE)
-def _kick(sc, j, dt):
+def _implicit_friction(wx, wy, wp, w1, w2, fac, sa, ca, fk1, cg1, fk2, cg2, jnp1, jnt1,
+                       jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2, mu, vtol, dt):
+    """Coulomb friction at the feet, implicit (docs §6), on the damped step's velocities
+    ``w`` (``fac``: the factors of M + dt C): the velocities after it and the friction
+    forces (foot 1 along the ground, each of feet 2-3 along it and out of the plane)."""
+    # Coulomb friction, implicit (docs §6): the feet's velocities along the ground after the
+    # step, u = u* + dt W D F, with the law linearised at a sliding predictor's speed
+    vn0 = sa * wx + ca * wy
+    mun1 = mu * (fk1 - cg1 * (vn0 + jnp1 * wp + jnt1 * w1))
+    mun2 = mu * (fk2 - cg2 * (vn0 + jnp2 * wp + jnt2 * w2))
+    za0, za1, za2, za3, za4 = _solve5(fac, ca, -sa, jtp1, jtt1, 0.0)  # (M + dt C)^-1 J_t^T
+    zb0, zb1, zb2, zb3, zb4 = _solve5(fac, ca, -sa, jtp2, 0.0, jtt2)
+    zc0, zc1, zc2, zc3, zc4 = _solve5_last(fac, jz2)
+    w11 = ca * za0 - sa * za1 + jtp1 * za2 + jtt1 * za3
+    w12 = ca * zb0 - sa * zb1 + jtp1 * zb2 + jtt1 * zb3
+    w13 = ca * zc0 - sa * zc1 + jtp1 * zc2 + jtt1 * zc3
+    w22 = ca * zb0 - sa * zb1 + jtp2 * zb2 + jtt2 * zb4
+    w23 = ca * zc0 - sa * zc1 + jtp2 * zc2 + jtt2 * zc4
+    w33 = jz2 * zc4
+    vt0 = ca * wx - sa * wy
+    u1s = vt0 + jtp1 * wp + jtt1 * w1
+    u2s = vt0 + jtp2 * wp + jtt2 * w2
+    u3s = jz2 * w2
+    sg1 = 1.0 if u1s > 0.0 else -1.0
+    nrm = math.sqrt(u2s * u2s + u3s * u3s)
+    inv_n = 1.0 / nrm if nrm > 0.0 else 0.0
+    e2t = u2s * inv_n
+    e2z = u3s * inv_n
+    g1 = -mun1 * sg1
+    g2t = -mun2 * e2t
+    g2z = -mun2 * e2z
+    pr1 = u1s + dt * (w11 * g1 + 2.0 * (w12 * g2t + w13 * g2z))
+    pr2 = u2s + dt * (w12 * g1 + 2.0 * (w22 * g2t + w23 * g2z))
+    pr3 = u3s + dt * (w13 * g1 + 2.0 * (w23 * g2t + w33 * g2z))
+    sp1 = sg1 * pr1
+    sp2 = e2t * pr2 + e2z * pr3
+    q1s = sp1 if sp1 > vtol else vtol
+    q2s = sp2 if sp2 > vtol else vtol
+    inv12 = 1.0 / (q1s * q2s)  # one division for both coefficients
+    k1 = mun1 * q2s * inv12 if mun1 > 0.0 else 0.0
+    k2 = mun2 * q1s * inv12 if mun2 > 0.0 else 0.0
+    dk1 = dt * k1
+    dk2 = 2.0 * dt * k2
+    u1, u2, u3 = _solve3(1.0 + w11 * dk1, w12 * dk2, w13 * dk2,
+                         w12 * dk1, 1.0 + w22 * dk2, w23 * dk2,
+                         w13 * dk1, w23 * dk2, 1.0 + w33 * dk2, u1s, u2s, u3s)
+    # Newton's method on the implicit law from the linearised solution (exact for one foot in
+    # 1D, first order with several feet or a 2D foot): of its iterates the one with the
+    # smallest residual, so that the iteration can only improve on the linearisation
+    r_best, x1, x2, x3, f1, f2t, f2z = _friction_residual(
+        u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    # (unrolled: a loop here keeps the compiler from vectorising the kick over the landers)
+    b = (u1, u2, u3, x1, x2, x3, f1, f2t, f2z, r_best)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    f1, f2t, f2z = b[6], b[7], b[8]
+    h1 = dt * f1
+    h2 = 2.0 * dt * f2t
+    h3 = 2.0 * dt * f2z
+    wx = wx + za0 * h1 + zb0 * h2 + zc0 * h3
+    wy = wy + za1 * h1 + zb1 * h2 + zc1 * h3
+    wp = wp + za2 * h1 + zb2 * h2 + zc2 * h3
+    w1 = w1 + za3 * h1 + zb3 * h2 + zc3 * h3
+    w2 = w2 + za4 * h1 + zb4 * h2 + zc4 * h3
+    return wx, wy, wp, w1, w2, f1, f2t, f2z
+
+@nb.njit(**INLINE)
+def _kick(sc, j, dt, friction):
     """The kick of one substep: implicit damping, implicit friction, the ratchets, the ledger."""
     x = sc[R.S_X, j]
     y = sc[R.S_Y, j]
@@ -1012,68 +1105,14 @@ def _kick(sc, j, dt):
     wx, wy, wp, w1, w2 = _solve5(fac, mv0 + dt * (qx0 + fqx), mv1 + dt * (qy0 + fqy),
                                  mv2 + dt * (qp0 + fqp), mv3 + dt * (q10 + fq1),
                                  mv4 + dt * (q20 + fq2))
-    # Coulomb friction, implicit (docs §6): the feet's velocities along the ground after the
-    # step, u = u* + dt W D F, with the law linearised at a sliding predictor's speed
-    mu = sc[R.MU, j]
-    vtol = sc[R.VTOL, j]
-    vn0 = sa * wx + ca * wy
-    mun1 = mu * (fk1 - cg1 * (vn0 + jnp1 * wp + jnt1 * w1))
-    mun2 = mu * (fk2 - cg2 * (vn0 + jnp2 * wp + jnt2 * w2))
-    za0, za1, za2, za3, za4 = _solve5(fac, ca, -sa, jtp1, jtt1, 0.0)  # (M + dt C)^-1 J_t^T
-    zb0, zb1, zb2, zb3, zb4 = _solve5(fac, ca, -sa, jtp2, 0.0, jtt2)
-    zc0, zc1, zc2, zc3, zc4 = _solve5_last(fac, jz2)
-    w11 = ca * za0 - sa * za1 + jtp1 * za2 + jtt1 * za3
-    w12 = ca * zb0 - sa * zb1 + jtp1 * zb2 + jtt1 * zb3
-    w13 = ca * zc0 - sa * zc1 + jtp1 * zc2 + jtt1 * zc3
-    w22 = ca * zb0 - sa * zb1 + jtp2 * zb2 + jtt2 * zb4
-    w23 = ca * zc0 - sa * zc1 + jtp2 * zc2 + jtt2 * zc4
-    w33 = jz2 * zc4
-    vt0 = ca * wx - sa * wy
-    u1s = vt0 + jtp1 * wp + jtt1 * w1
-    u2s = vt0 + jtp2 * wp + jtt2 * w2
-    u3s = jz2 * w2
-    sg1 = 1.0 if u1s > 0.0 else -1.0
-    nrm = math.sqrt(u2s * u2s + u3s * u3s)
-    inv_n = 1.0 / nrm if nrm > 0.0 else 0.0
-    e2t = u2s * inv_n
-    e2z = u3s * inv_n
-    g1 = -mun1 * sg1
-    g2t = -mun2 * e2t
-    g2z = -mun2 * e2z
-    pr1 = u1s + dt * (w11 * g1 + 2.0 * (w12 * g2t + w13 * g2z))
-    pr2 = u2s + dt * (w12 * g1 + 2.0 * (w22 * g2t + w23 * g2z))
-    pr3 = u3s + dt * (w13 * g1 + 2.0 * (w23 * g2t + w33 * g2z))
-    sp1 = sg1 * pr1
-    sp2 = e2t * pr2 + e2z * pr3
-    q1s = sp1 if sp1 > vtol else vtol
-    q2s = sp2 if sp2 > vtol else vtol
-    inv12 = 1.0 / (q1s * q2s)  # one division for both coefficients
-    k1 = mun1 * q2s * inv12 if mun1 > 0.0 else 0.0
-    k2 = mun2 * q1s * inv12 if mun2 > 0.0 else 0.0
-    dk1 = dt * k1
-    dk2 = 2.0 * dt * k2
-    u1, u2, u3 = _solve3(1.0 + w11 * dk1, w12 * dk2, w13 * dk2,
-                         w12 * dk1, 1.0 + w22 * dk2, w23 * dk2,
-                         w13 * dk1, w23 * dk2, 1.0 + w33 * dk2, u1s, u2s, u3s)
-    # Newton's method on the implicit law from the linearised solution (exact for one foot in
-    # 1D, first order with several feet or a 2D foot): of its iterates the one with the
-    # smallest residual, so that the iteration can only improve on the linearisation
-    r_best, x1, x2, x3, f1, f2t, f2z = _friction_residual(
-        u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    # (unrolled: a loop here keeps the compiler from vectorising the kick over the landers)
-    b = (u1, u2, u3, x1, x2, x3, f1, f2t, f2z, r_best)
-    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    f1, f2t, f2z = b[6], b[7], b[8]
-    h1 = dt * f1
-    h2 = 2.0 * dt * f2t
-    h3 = 2.0 * dt * f2z
-    wx = wx + za0 * h1 + zb0 * h2 + zc0 * h3
-    wy = wy + za1 * h1 + zb1 * h2 + zc1 * h3
-    wp = wp + za2 * h1 + zb2 * h2 + zc2 * h3
-    w1 = w1 + za3 * h1 + zb3 * h2 + zc3 * h3
-    w2 = w2 + za4 * h1 + zb4 * h2 + zc4 * h3
+    # Coulomb friction, implicit (docs §6), where the block has a foot that may carry it: for
+    # a lander whose feet are all off the ground it adds exactly nothing (forces of 0)
+    if friction:
+        wx, wy, wp, w1, w2, f1, f2t, f2z = _implicit_friction(
+            wx, wy, wp, w1, w2, fac, sa, ca, fk1, cg1, fk2, cg2, jnp1, jnt1, jnp2, jnt2, jtp1,
+            jtt1, jtp2, jtt2, jz2, sc[R.MU, j], sc[R.VTOL, j], dt)
+    else:
+        f1 = f2t = f2z = 0.0
     # the velocities every damper and the ground saw (after friction, before the ratchets)
     vn0 = sa * wx + ca * wy
     vnd1 = vn0 + jnp1 * wp + jnt1 * w1
