@@ -18,7 +18,8 @@ without friction), and one planar landing (1 s at the planar default step) again
 reference (``vrd_gym.physics.planar_reference`` at rtol 1e-10; target: at least 500 times
 faster). Both sides of that comparison are timed on a prepared landing: the kernel's substeps of
 one lander already at touchdown (its batch built, the touchdown found and the code compiled
-before the clock starts), the reference's solver alone (``metrics=False``).
+before the clock starts), the reference's solver alone (``metrics=False``), each the best of
+its timings (the reference's of at most 3).
 
 ``--quick`` runs every measurement on a small scale (N = 1 and N = 64, short landings, one
 repeat) in a few seconds: a smoke run of the script, whose figures are not the benchmark's.
@@ -109,8 +110,9 @@ def planar_landing_against_reference(duration_s: float, repeats: int,
         batch.step(damping, ratchet, n_sub)
         times.append(time.perf_counter() - t0)
     reference_landing(params, duration_s=min(duration_s, 1e-3), metrics=False)  # warm
+    # the best of (up to 3) timings, as the kernel's, so that load does not flatter the ratio
     t_ref = best_time(lambda: reference_landing(params, duration_s=duration_s, rtol=1e-10,
-                                                metrics=False), 1)
+                                                metrics=False), min(repeats, 3))
     return {"planar_substeps_per_landing": n_sub, "planar_landing_s": min(times),
             "planar_reference_landing_s": t_ref, "planar_speedup_vs_reference": t_ref / min(times)}
 

@@ -1027,6 +1027,48 @@ def _implicit_friction(wx, wy, wp, w1, w2, fac, sa, ca, fk1, cg1, fk2, cg2, jnp1
     return wx, wy, wp, w1, w2, f1, f2t, f2z
 
 @nb.njit(**INLINE)
+def _ratchets(wx, wy, wp, w1, w2, r1, r2, mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2, jj,
+              jj2, imt):
+    """The ratchets' impulses on the velocities ``w`` (``r1``, ``r2``: engaged on leg 1, on
+    legs 2-3; docs §6 step 4): the velocities after them and the impulses (lambda_1, lambda_23)."""
+    inv_sch = 1.0 / (mpp - (mxp * mxp + myp * myp) * imt)
+    z1p = (mp1 - (mxp * mx1 + myp * my1) * imt) * inv_sch  # M_oo^-1 M_o,phi1
+    z1x = (mx1 - mxp * z1p) * imt
+    z1y = (my1 - myp * z1p) * imt
+    z2p = (mp2 - (mxp * mx2 + myp * my2) * imt) * inv_sch
+    z2x = (mx2 - mxp * z2p) * imt
+    z2y = (my2 - myp * z2p) * imt
+    s11 = jj - (mx1 * z1x + my1 * z1y + mp1 * z1p)
+    s12 = -(mx1 * z2x + my1 * z2y + mp1 * z2p)
+    s22 = jj2 - (mx2 * z2x + my2 * z2y + mp2 * z2p)
+    det_s = s11 * s22 - s12 * s12
+    inv3 = 1.0 / (det_s * s11 * s22)  # one division for the three reciprocals below
+    inv_s = inv3 * s11 * s22
+    k11 = s22 * inv_s  # (M^-1)_phi,phi = S^-1
+    k12 = -s12 * inv_s
+    k22 = s11 * inv_s
+    la1 = -w1 * det_s * (inv3 * det_s * s11)  # -w1 / k11 = -w1 det / s22
+    la2 = -w2 * det_s * (inv3 * det_s * s22)  # -w2 / k22 = -w2 det / s11
+    lb1 = -(s11 * w1 + s12 * w2)
+    lb2 = -(s12 * w1 + s22 * w2)
+    free = (not r1 or w1 >= 0.0) and (not r2 or w2 >= 0.0)
+    only1 = r1 and la1 > 0.0 and (not r2 or w2 + k12 * la1 >= 0.0)
+    only2 = r2 and la2 > 0.0 and (not r1 or w1 + k12 * la2 >= 0.0)
+    both = r1 and r2 and lb1 > 0.0 and lb2 > 0.0
+    lam1 = 0.0 if free else (la1 if only1 else (0.0 if only2 else (lb1 if both else 0.0)))
+    lam2 = 0.0 if free else (0.0 if only1 else (la2 if only2 else (lb2 if both else 0.0)))
+    held1 = lam1 > 0.0
+    held2 = lam2 > 0.0
+    dv1 = k11 * lam1 + k12 * lam2
+    dv2 = k12 * lam1 + k22 * lam2
+    wx = wx - (z1x * dv1 + z2x * dv2)
+    wy = wy - (z1y * dv1 + z2y * dv2)
+    wp = wp - (z1p * dv1 + z2p * dv2)
+    w1 = 0.0 if held1 else w1 + dv1
+    w2 = 0.0 if held2 else w2 + dv2
+    return wx, wy, wp, w1, w2, lam1, lam2
+
+@nb.njit(**INLINE)
 def _kick(sc, j, dt, friction):
     """The kick of one substep: implicit damping, implicit friction, the ratchets, the ledger."""
     x = sc[R.S_X, j]
@@ -1127,43 +1169,14 @@ def _kick(sc, j, dt, friction):
     # The ratchets: a leg may compress but never turn back while its ratchet is engaged
     # (varphi' >= 0). Constraint impulses on the two deflections alone, M dv = E lam, with
     # M^-1 E from the Schur complement of the chassis block; the 2x2 LCP by enumeration.
-    inv_sch = 1.0 / (mpp - (mxp * mxp + myp * myp) * imt)
-    z1p = (mp1 - (mxp * mx1 + myp * my1) * imt) * inv_sch  # M_oo^-1 M_o,phi1
-    z1x = (mx1 - mxp * z1p) * imt
-    z1y = (my1 - myp * z1p) * imt
-    z2p = (mp2 - (mxp * mx2 + myp * my2) * imt) * inv_sch
-    z2x = (mx2 - mxp * z2p) * imt
-    z2y = (my2 - myp * z2p) * imt
-    s11 = jj - (mx1 * z1x + my1 * z1y + mp1 * z1p)
-    s12 = -(mx1 * z2x + my1 * z2y + mp1 * z2p)
-    s22 = jj2 - (mx2 * z2x + my2 * z2y + mp2 * z2p)
-    det_s = s11 * s22 - s12 * s12
-    inv3 = 1.0 / (det_s * s11 * s22)  # one division for the three reciprocals below
-    inv_s = inv3 * s11 * s22
-    k11 = s22 * inv_s  # (M^-1)_phi,phi = S^-1
-    k12 = -s12 * inv_s
-    k22 = s11 * inv_s
+    # (a lander with neither ratchet engaged skips it: its impulses are 0)
     r1 = sc[R.R1, j] != 0.0
     r2 = sc[R.R2, j] != 0.0
-    la1 = -w1 * det_s * (inv3 * det_s * s11)  # -w1 / k11 = -w1 det / s22
-    la2 = -w2 * det_s * (inv3 * det_s * s22)  # -w2 / k22 = -w2 det / s11
-    lb1 = -(s11 * w1 + s12 * w2)
-    lb2 = -(s12 * w1 + s22 * w2)
-    free = (not r1 or w1 >= 0.0) and (not r2 or w2 >= 0.0)
-    only1 = r1 and la1 > 0.0 and (not r2 or w2 + k12 * la1 >= 0.0)
-    only2 = r2 and la2 > 0.0 and (not r1 or w1 + k12 * la2 >= 0.0)
-    both = r1 and r2 and lb1 > 0.0 and lb2 > 0.0
-    lam1 = 0.0 if free else (la1 if only1 else (0.0 if only2 else (lb1 if both else 0.0)))
-    lam2 = 0.0 if free else (0.0 if only1 else (la2 if only2 else (lb2 if both else 0.0)))
-    held1 = lam1 > 0.0
-    held2 = lam2 > 0.0
-    dv1 = k11 * lam1 + k12 * lam2
-    dv2 = k12 * lam1 + k22 * lam2
-    wx = wx - (z1x * dv1 + z2x * dv2)
-    wy = wy - (z1y * dv1 + z2y * dv2)
-    wp = wp - (z1p * dv1 + z2p * dv2)
-    w1 = 0.0 if held1 else w1 + dv1
-    w2 = 0.0 if held2 else w2 + dv2
+    if r1 or r2:
+        wx, wy, wp, w1, w2, lam1, lam2 = _ratchets(wx, wy, wp, w1, w2, r1, r2, mxp, myp, mpp, mx1,
+                                                   my1, mp1, mx2, my2, mp2, jj, jj2, imt)
+    else:
+        lam1 = lam2 = 0.0
     # Energy ledger (as the first core): each dissipative force's work with the mean of the
     # velocities before and after the kick, which is exactly its share of the kinetic change
     mx = 0.5 * (vx + wx)
