@@ -16,7 +16,11 @@ with a half kick (leapfrog), damping implicit, ``(M + dt C) v* = M v + dt (Q - h
 friction implicit through a linear solve whose coefficients come from a sliding predictor (exact
 for one foot, docs §6); the ratchets as one-sided velocity constraints (a 2x2 LCP, solved by
 enumeration); an exact energy ledger. ``run_block`` integrates up to ``BLOCK`` landers together in
-structure-of-arrays scratch, every substep a short chain of branch-free loops over the landers.
+structure-of-arrays scratch, every substep a short chain of branch-free loops over the landers
+(a block none of whose feet is in the ground with friction takes the kick without the
+friction's solve, and a lander with neither ratchet engaged skips their LCP: a test the
+compiler turns into selects in the SIMD loop, a saving for lone landers). Each shortcut skips
+work whose result is exactly zero.
 
 The spring laws, the drum-table lookup, the end stops and the branch-free ``atan`` and
 ``(cos, sin)`` are those of :mod:`vrd_gym.physics.laws` (written once for both cores); the leg's
@@ -895,9 +899,12 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             if sc[R.BIG, j] != 0.0:
                 _libm_trig(sc, j)
             for leg in range(2):
+                # read only by the drum (VRD), and by it only while the leg is deflected
+                phi = sc[R.S_PHI1 + leg, j]
+                drum = sc[R.CODE, j] == laws.SPRING_VRD and phi > 0.0
                 sc[R.DRUM1 + leg, j] = laws.drum_excess(
-                    sc[R.S_PHI1 + leg, j] * sc[R.INV_H, j], flat, int(sc[R.ROW0, j]), n_table,
-                    sc[R.M0, j], sc[R.END_EXCESS, j])
+                    phi * sc[R.INV_H, j], flat, int(sc[R.ROW0, j]), n_table, sc[R.M0, j],
+                    sc[R.END_EXCESS, j]) if drum else 0.0
         for j in range(m):
             code = sc[R.CODE, j]
             pre = sc[R.PRE, j]
