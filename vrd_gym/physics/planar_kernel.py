@@ -16,7 +16,11 @@ with a half kick (leapfrog), damping implicit, ``(M + dt C) v* = M v + dt (Q - h
 friction implicit through a linear solve whose coefficients come from a sliding predictor (exact
 for one foot, docs §6); the ratchets as one-sided velocity constraints (a 2x2 LCP, solved by
 enumeration); an exact energy ledger. ``run_block`` integrates up to ``BLOCK`` landers together in
-structure-of-arrays scratch, every substep a short chain of branch-free loops over the landers.
+structure-of-arrays scratch, every substep a short chain of branch-free loops over the landers
+(a block none of whose feet is in the ground with friction takes the kick without the
+friction's solve, and a lander with neither ratchet engaged skips their LCP: a test the
+compiler turns into selects in the SIMD loop, a saving for lone landers). Each shortcut skips
+work whose result is exactly zero.
 
 The spring laws, the drum-table lookup, the end stops and the branch-free ``atan`` and
 ``(cos, sin)`` are those of :mod:`vrd_gym.physics.laws` (written once for both cores); the leg's
@@ -128,6 +132,21 @@ _BETA_FACTOR = 0.75  # 1 - c^2 for legs 2-3: the out-of-plane share of their rad
 
 # ----------------------------------------------------------------------- the dynamics --
 @nb.njit(**INLINE)
+def _feet(x, y, cp, sp, c1, s1, c2, s2, rh, s, sa, ca):
+    """The feet of leg 1 and leg 2 (body frame: along the in-plane radial axis and up; world:
+    x and y) and their distances from the ground plane (docs §3)."""
+    xf1 = rh + s * c1
+    ef1 = s * s1
+    xf2 = _C2 * (rh + s * c2)
+    ef2 = s * s2
+    fx1 = x + xf1 * cp - ef1 * sp
+    fy1 = y + xf1 * sp + ef1 * cp
+    fx2 = x + xf2 * cp - ef2 * sp
+    fy2 = y + xf2 * sp + ef2 * cp
+    return xf1, ef1, xf2, ef2, fx1, fy1, fx2, fy2, sa * fx1 + ca * fy1, sa * fx2 + ca * fy2
+
+
+@nb.njit(**INLINE)
 def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt, sa, ca):
     """Mass matrix and the foot kinematics of the planar lander (docs §3-4).
 
@@ -165,18 +184,8 @@ def _geometry(x, y, cp, sp, c1, s1, c2, s2, ml, mc, a, jq, iax, ic, h, rh, s, mt
     mp1 = ml * a * (a + rh * c1) + jq
     mp2 = -(ml * a * (a + rh * c2) + jq)  # 2 legs x c = -1/2
     # feet
-    rs1 = rh + s * c1
-    rs2 = rh + s * c2
-    xf1 = rs1
-    ef1 = s * s1
-    xf2 = _C2 * rs2
-    ef2 = s * s2
-    fx1 = x + xf1 * cp - ef1 * sp
-    fy1 = y + xf1 * sp + ef1 * cp
-    fx2 = x + xf2 * cp - ef2 * sp
-    fy2 = y + xf2 * sp + ef2 * cp
-    d1 = sa * fx1 + ca * fy1
-    d2 = sa * fx2 + ca * fy2
+    xf1, ef1, xf2, ef2, fx1, fy1, fx2, fy2, d1, d2 = _feet(x, y, cp, sp, c1, s1, c2, s2, rh, s,
+                                                           sa, ca)
     dpx1 = -ef1 * cp - xf1 * sp
     dpy1 = -ef1 * sp + xf1 * cp
     dpx2 = -ef2 * cp - xf2 * sp
@@ -809,6 +818,17 @@ def _solve5_last(f, b4):
     return x0, x1, x2, x3, x4
 
 
+@nb.njit(**INLINE)
+def _may_rub(sc, j):
+    """Whether lander ``j`` may have friction at a foot in this substep: a friction coefficient
+    and a foot below the ground plane (the feet's distances as :func:`_geometry` computes them;
+    a foot at or above the plane has no normal force, so no friction, whatever its velocity)."""
+    d1, d2 = _feet(sc[R.S_X, j], sc[R.S_Y, j], sc[R.CP, j], sc[R.SP, j], sc[R.C1, j],
+                   sc[R.S1, j], sc[R.C2, j], sc[R.S2, j], sc[R.RH, j], sc[R.S, j], sc[R.SA, j],
+                   sc[R.CA, j])[8:]
+    return sc[R.MU, j] != 0.0 and (d1 < 0.0 or d2 < 0.0)
+
+
 @_cached
 def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, dt):
     """Advance landers ``lo`` to ``hi - 1`` (at most BLOCK of them) by ``n_substeps`` steps.
@@ -879,9 +899,12 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
             if sc[R.BIG, j] != 0.0:
                 _libm_trig(sc, j)
             for leg in range(2):
+                # read only by the drum (VRD), and by it only while the leg is deflected
+                phi = sc[R.S_PHI1 + leg, j]
+                drum = sc[R.CODE, j] == laws.SPRING_VRD and phi > 0.0
                 sc[R.DRUM1 + leg, j] = laws.drum_excess(
-                    sc[R.S_PHI1 + leg, j] * sc[R.INV_H, j], flat, int(sc[R.ROW0, j]), n_table,
-                    sc[R.M0, j], sc[R.END_EXCESS, j])
+                    phi * sc[R.INV_H, j], flat, int(sc[R.ROW0, j]), n_table, sc[R.M0, j],
+                    sc[R.END_EXCESS, j]) if drum else 0.0
         for j in range(m):
             code = sc[R.CODE, j]
             pre = sc[R.PRE, j]
@@ -893,8 +916,17 @@ def run_block(lo, hi, state, acc, params, tables, controls, active, n_substeps, 
                                               laws.preload_torque(phi1, pre, f), sc[R.DRUM1, j])
             sc[R.MK2, j] = laws.spring_select(code, phi2, klin * phi2,
                                               laws.preload_torque(phi2, pre, f), sc[R.DRUM2, j])
+        # friction acts only through a foot in the ground (docs §6): a block whose feet are all
+        # above it (or without friction) takes the kick without the friction's solve
+        friction = False
         for j in range(m):
-            _kick(sc, j, dt)
+            friction = friction or _may_rub(sc, j)
+        if friction:
+            for j in range(m):
+                _kick(sc, j, dt, True)
+        else:
+            for j in range(m):
+                _kick(sc, j, dt, False)
         for j in range(m):  # the metrics of the state reached, from the kick's geometry
             _position_metrics(sc, j, sc[R.O_NC, j], sc[R.O_D1, j], sc[R.O_D2, j],
                               sc[R.O_MARGIN, j], sc[R.O_DMIN, j], sc[R.O_SPEED2, j])
@@ -934,7 +966,117 @@ def _libm_trig(sc, j):
 
 
 @nb.njit(**INLINE)
-def _kick(sc, j, dt):
+def _implicit_friction(wx, wy, wp, w1, w2, fac, sa, ca, fk1, cg1, fk2, cg2, jnp1, jnt1,
+                       jnp2, jnt2, jtp1, jtt1, jtp2, jtt2, jz2, mu, vtol, dt):
+    """Coulomb friction at the feet, implicit (docs §6), on the damped step's velocities
+    ``w`` (``fac``: the factors of M + dt C): the velocities after it and the friction
+    forces (foot 1 along the ground, each of feet 2-3 along it and out of the plane)."""
+    # Coulomb friction, implicit (docs §6): the feet's velocities along the ground after the
+    # step, u = u* + dt W D F, with the law linearised at a sliding predictor's speed
+    vn0 = sa * wx + ca * wy
+    mun1 = mu * (fk1 - cg1 * (vn0 + jnp1 * wp + jnt1 * w1))
+    mun2 = mu * (fk2 - cg2 * (vn0 + jnp2 * wp + jnt2 * w2))
+    za0, za1, za2, za3, za4 = _solve5(fac, ca, -sa, jtp1, jtt1, 0.0)  # (M + dt C)^-1 J_t^T
+    zb0, zb1, zb2, zb3, zb4 = _solve5(fac, ca, -sa, jtp2, 0.0, jtt2)
+    zc0, zc1, zc2, zc3, zc4 = _solve5_last(fac, jz2)
+    w11 = ca * za0 - sa * za1 + jtp1 * za2 + jtt1 * za3
+    w12 = ca * zb0 - sa * zb1 + jtp1 * zb2 + jtt1 * zb3
+    w13 = ca * zc0 - sa * zc1 + jtp1 * zc2 + jtt1 * zc3
+    w22 = ca * zb0 - sa * zb1 + jtp2 * zb2 + jtt2 * zb4
+    w23 = ca * zc0 - sa * zc1 + jtp2 * zc2 + jtt2 * zc4
+    w33 = jz2 * zc4
+    vt0 = ca * wx - sa * wy
+    u1s = vt0 + jtp1 * wp + jtt1 * w1
+    u2s = vt0 + jtp2 * wp + jtt2 * w2
+    u3s = jz2 * w2
+    sg1 = 1.0 if u1s > 0.0 else -1.0
+    nrm = math.sqrt(u2s * u2s + u3s * u3s)
+    inv_n = 1.0 / nrm if nrm > 0.0 else 0.0
+    e2t = u2s * inv_n
+    e2z = u3s * inv_n
+    g1 = -mun1 * sg1
+    g2t = -mun2 * e2t
+    g2z = -mun2 * e2z
+    pr1 = u1s + dt * (w11 * g1 + 2.0 * (w12 * g2t + w13 * g2z))
+    pr2 = u2s + dt * (w12 * g1 + 2.0 * (w22 * g2t + w23 * g2z))
+    pr3 = u3s + dt * (w13 * g1 + 2.0 * (w23 * g2t + w33 * g2z))
+    sp1 = sg1 * pr1
+    sp2 = e2t * pr2 + e2z * pr3
+    q1s = sp1 if sp1 > vtol else vtol
+    q2s = sp2 if sp2 > vtol else vtol
+    inv12 = 1.0 / (q1s * q2s)  # one division for both coefficients
+    k1 = mun1 * q2s * inv12 if mun1 > 0.0 else 0.0
+    k2 = mun2 * q1s * inv12 if mun2 > 0.0 else 0.0
+    dk1 = dt * k1
+    dk2 = 2.0 * dt * k2
+    u1, u2, u3 = _solve3(1.0 + w11 * dk1, w12 * dk2, w13 * dk2,
+                         w12 * dk1, 1.0 + w22 * dk2, w23 * dk2,
+                         w13 * dk1, w23 * dk2, 1.0 + w33 * dk2, u1s, u2s, u3s)
+    # Newton's method on the implicit law from the linearised solution (exact for one foot in
+    # 1D, first order with several feet or a 2D foot): of its iterates the one with the
+    # smallest residual, so that the iteration can only improve on the linearisation
+    r_best, x1, x2, x3, f1, f2t, f2z = _friction_residual(
+        u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    # (unrolled: a loop here keeps the compiler from vectorising the kick over the landers)
+    b = (u1, u2, u3, x1, x2, x3, f1, f2t, f2z, r_best)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
+    f1, f2t, f2z = b[6], b[7], b[8]
+    h1 = dt * f1
+    h2 = 2.0 * dt * f2t
+    h3 = 2.0 * dt * f2z
+    wx = wx + za0 * h1 + zb0 * h2 + zc0 * h3
+    wy = wy + za1 * h1 + zb1 * h2 + zc1 * h3
+    wp = wp + za2 * h1 + zb2 * h2 + zc2 * h3
+    w1 = w1 + za3 * h1 + zb3 * h2 + zc3 * h3
+    w2 = w2 + za4 * h1 + zb4 * h2 + zc4 * h3
+    return wx, wy, wp, w1, w2, f1, f2t, f2z
+
+@nb.njit(**INLINE)
+def _ratchets(wx, wy, wp, w1, w2, r1, r2, mxp, myp, mpp, mx1, my1, mp1, mx2, my2, mp2, jj,
+              jj2, imt):
+    """The ratchets' impulses on the velocities ``w`` (``r1``, ``r2``: engaged on leg 1, on
+    legs 2-3; docs §6 step 4): the velocities after them and the impulses (lambda_1, lambda_23)."""
+    inv_sch = 1.0 / (mpp - (mxp * mxp + myp * myp) * imt)
+    z1p = (mp1 - (mxp * mx1 + myp * my1) * imt) * inv_sch  # M_oo^-1 M_o,phi1
+    z1x = (mx1 - mxp * z1p) * imt
+    z1y = (my1 - myp * z1p) * imt
+    z2p = (mp2 - (mxp * mx2 + myp * my2) * imt) * inv_sch
+    z2x = (mx2 - mxp * z2p) * imt
+    z2y = (my2 - myp * z2p) * imt
+    s11 = jj - (mx1 * z1x + my1 * z1y + mp1 * z1p)
+    s12 = -(mx1 * z2x + my1 * z2y + mp1 * z2p)
+    s22 = jj2 - (mx2 * z2x + my2 * z2y + mp2 * z2p)
+    det_s = s11 * s22 - s12 * s12
+    inv3 = 1.0 / (det_s * s11 * s22)  # one division for the three reciprocals below
+    inv_s = inv3 * s11 * s22
+    k11 = s22 * inv_s  # (M^-1)_phi,phi = S^-1
+    k12 = -s12 * inv_s
+    k22 = s11 * inv_s
+    la1 = -w1 * det_s * (inv3 * det_s * s11)  # -w1 / k11 = -w1 det / s22
+    la2 = -w2 * det_s * (inv3 * det_s * s22)  # -w2 / k22 = -w2 det / s11
+    lb1 = -(s11 * w1 + s12 * w2)
+    lb2 = -(s12 * w1 + s22 * w2)
+    free = (not r1 or w1 >= 0.0) and (not r2 or w2 >= 0.0)
+    only1 = r1 and la1 > 0.0 and (not r2 or w2 + k12 * la1 >= 0.0)
+    only2 = r2 and la2 > 0.0 and (not r1 or w1 + k12 * la2 >= 0.0)
+    both = r1 and r2 and lb1 > 0.0 and lb2 > 0.0
+    lam1 = 0.0 if free else (la1 if only1 else (0.0 if only2 else (lb1 if both else 0.0)))
+    lam2 = 0.0 if free else (0.0 if only1 else (la2 if only2 else (lb2 if both else 0.0)))
+    held1 = lam1 > 0.0
+    held2 = lam2 > 0.0
+    dv1 = k11 * lam1 + k12 * lam2
+    dv2 = k12 * lam1 + k22 * lam2
+    wx = wx - (z1x * dv1 + z2x * dv2)
+    wy = wy - (z1y * dv1 + z2y * dv2)
+    wp = wp - (z1p * dv1 + z2p * dv2)
+    w1 = 0.0 if held1 else w1 + dv1
+    w2 = 0.0 if held2 else w2 + dv2
+    return wx, wy, wp, w1, w2, lam1, lam2
+
+@nb.njit(**INLINE)
+def _kick(sc, j, dt, friction):
     """The kick of one substep: implicit damping, implicit friction, the ratchets, the ledger."""
     x = sc[R.S_X, j]
     y = sc[R.S_Y, j]
@@ -1012,68 +1154,14 @@ def _kick(sc, j, dt):
     wx, wy, wp, w1, w2 = _solve5(fac, mv0 + dt * (qx0 + fqx), mv1 + dt * (qy0 + fqy),
                                  mv2 + dt * (qp0 + fqp), mv3 + dt * (q10 + fq1),
                                  mv4 + dt * (q20 + fq2))
-    # Coulomb friction, implicit (docs §6): the feet's velocities along the ground after the
-    # step, u = u* + dt W D F, with the law linearised at a sliding predictor's speed
-    mu = sc[R.MU, j]
-    vtol = sc[R.VTOL, j]
-    vn0 = sa * wx + ca * wy
-    mun1 = mu * (fk1 - cg1 * (vn0 + jnp1 * wp + jnt1 * w1))
-    mun2 = mu * (fk2 - cg2 * (vn0 + jnp2 * wp + jnt2 * w2))
-    za0, za1, za2, za3, za4 = _solve5(fac, ca, -sa, jtp1, jtt1, 0.0)  # (M + dt C)^-1 J_t^T
-    zb0, zb1, zb2, zb3, zb4 = _solve5(fac, ca, -sa, jtp2, 0.0, jtt2)
-    zc0, zc1, zc2, zc3, zc4 = _solve5_last(fac, jz2)
-    w11 = ca * za0 - sa * za1 + jtp1 * za2 + jtt1 * za3
-    w12 = ca * zb0 - sa * zb1 + jtp1 * zb2 + jtt1 * zb3
-    w13 = ca * zc0 - sa * zc1 + jtp1 * zc2 + jtt1 * zc3
-    w22 = ca * zb0 - sa * zb1 + jtp2 * zb2 + jtt2 * zb4
-    w23 = ca * zc0 - sa * zc1 + jtp2 * zc2 + jtt2 * zc4
-    w33 = jz2 * zc4
-    vt0 = ca * wx - sa * wy
-    u1s = vt0 + jtp1 * wp + jtt1 * w1
-    u2s = vt0 + jtp2 * wp + jtt2 * w2
-    u3s = jz2 * w2
-    sg1 = 1.0 if u1s > 0.0 else -1.0
-    nrm = math.sqrt(u2s * u2s + u3s * u3s)
-    inv_n = 1.0 / nrm if nrm > 0.0 else 0.0
-    e2t = u2s * inv_n
-    e2z = u3s * inv_n
-    g1 = -mun1 * sg1
-    g2t = -mun2 * e2t
-    g2z = -mun2 * e2z
-    pr1 = u1s + dt * (w11 * g1 + 2.0 * (w12 * g2t + w13 * g2z))
-    pr2 = u2s + dt * (w12 * g1 + 2.0 * (w22 * g2t + w23 * g2z))
-    pr3 = u3s + dt * (w13 * g1 + 2.0 * (w23 * g2t + w33 * g2z))
-    sp1 = sg1 * pr1
-    sp2 = e2t * pr2 + e2z * pr3
-    q1s = sp1 if sp1 > vtol else vtol
-    q2s = sp2 if sp2 > vtol else vtol
-    inv12 = 1.0 / (q1s * q2s)  # one division for both coefficients
-    k1 = mun1 * q2s * inv12 if mun1 > 0.0 else 0.0
-    k2 = mun2 * q1s * inv12 if mun2 > 0.0 else 0.0
-    dk1 = dt * k1
-    dk2 = 2.0 * dt * k2
-    u1, u2, u3 = _solve3(1.0 + w11 * dk1, w12 * dk2, w13 * dk2,
-                         w12 * dk1, 1.0 + w22 * dk2, w23 * dk2,
-                         w13 * dk1, w23 * dk2, 1.0 + w33 * dk2, u1s, u2s, u3s)
-    # Newton's method on the implicit law from the linearised solution (exact for one foot in
-    # 1D, first order with several feet or a 2D foot): of its iterates the one with the
-    # smallest residual, so that the iteration can only improve on the linearisation
-    r_best, x1, x2, x3, f1, f2t, f2z = _friction_residual(
-        u1, u2, u3, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    # (unrolled: a loop here keeps the compiler from vectorising the kick over the landers)
-    b = (u1, u2, u3, x1, x2, x3, f1, f2t, f2z, r_best)
-    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    b = _newton_step(b, u1s, u2s, u3s, w11, w12, w13, w22, w23, w33, mun1, mun2, vtol, dt)
-    f1, f2t, f2z = b[6], b[7], b[8]
-    h1 = dt * f1
-    h2 = 2.0 * dt * f2t
-    h3 = 2.0 * dt * f2z
-    wx = wx + za0 * h1 + zb0 * h2 + zc0 * h3
-    wy = wy + za1 * h1 + zb1 * h2 + zc1 * h3
-    wp = wp + za2 * h1 + zb2 * h2 + zc2 * h3
-    w1 = w1 + za3 * h1 + zb3 * h2 + zc3 * h3
-    w2 = w2 + za4 * h1 + zb4 * h2 + zc4 * h3
+    # Coulomb friction, implicit (docs §6), where the block has a foot that may carry it: for
+    # a lander whose feet are all off the ground it adds exactly nothing (forces of 0)
+    if friction:
+        wx, wy, wp, w1, w2, f1, f2t, f2z = _implicit_friction(
+            wx, wy, wp, w1, w2, fac, sa, ca, fk1, cg1, fk2, cg2, jnp1, jnt1, jnp2, jnt2, jtp1,
+            jtt1, jtp2, jtt2, jz2, sc[R.MU, j], sc[R.VTOL, j], dt)
+    else:
+        f1 = f2t = f2z = 0.0
     # the velocities every damper and the ground saw (after friction, before the ratchets)
     vn0 = sa * wx + ca * wy
     vnd1 = vn0 + jnp1 * wp + jnt1 * w1
@@ -1088,43 +1176,14 @@ def _kick(sc, j, dt):
     # The ratchets: a leg may compress but never turn back while its ratchet is engaged
     # (varphi' >= 0). Constraint impulses on the two deflections alone, M dv = E lam, with
     # M^-1 E from the Schur complement of the chassis block; the 2x2 LCP by enumeration.
-    inv_sch = 1.0 / (mpp - (mxp * mxp + myp * myp) * imt)
-    z1p = (mp1 - (mxp * mx1 + myp * my1) * imt) * inv_sch  # M_oo^-1 M_o,phi1
-    z1x = (mx1 - mxp * z1p) * imt
-    z1y = (my1 - myp * z1p) * imt
-    z2p = (mp2 - (mxp * mx2 + myp * my2) * imt) * inv_sch
-    z2x = (mx2 - mxp * z2p) * imt
-    z2y = (my2 - myp * z2p) * imt
-    s11 = jj - (mx1 * z1x + my1 * z1y + mp1 * z1p)
-    s12 = -(mx1 * z2x + my1 * z2y + mp1 * z2p)
-    s22 = jj2 - (mx2 * z2x + my2 * z2y + mp2 * z2p)
-    det_s = s11 * s22 - s12 * s12
-    inv3 = 1.0 / (det_s * s11 * s22)  # one division for the three reciprocals below
-    inv_s = inv3 * s11 * s22
-    k11 = s22 * inv_s  # (M^-1)_phi,phi = S^-1
-    k12 = -s12 * inv_s
-    k22 = s11 * inv_s
+    # (a lander with neither ratchet engaged skips it: its impulses are 0)
     r1 = sc[R.R1, j] != 0.0
     r2 = sc[R.R2, j] != 0.0
-    la1 = -w1 * det_s * (inv3 * det_s * s11)  # -w1 / k11 = -w1 det / s22
-    la2 = -w2 * det_s * (inv3 * det_s * s22)  # -w2 / k22 = -w2 det / s11
-    lb1 = -(s11 * w1 + s12 * w2)
-    lb2 = -(s12 * w1 + s22 * w2)
-    free = (not r1 or w1 >= 0.0) and (not r2 or w2 >= 0.0)
-    only1 = r1 and la1 > 0.0 and (not r2 or w2 + k12 * la1 >= 0.0)
-    only2 = r2 and la2 > 0.0 and (not r1 or w1 + k12 * la2 >= 0.0)
-    both = r1 and r2 and lb1 > 0.0 and lb2 > 0.0
-    lam1 = 0.0 if free else (la1 if only1 else (0.0 if only2 else (lb1 if both else 0.0)))
-    lam2 = 0.0 if free else (0.0 if only1 else (la2 if only2 else (lb2 if both else 0.0)))
-    held1 = lam1 > 0.0
-    held2 = lam2 > 0.0
-    dv1 = k11 * lam1 + k12 * lam2
-    dv2 = k12 * lam1 + k22 * lam2
-    wx = wx - (z1x * dv1 + z2x * dv2)
-    wy = wy - (z1y * dv1 + z2y * dv2)
-    wp = wp - (z1p * dv1 + z2p * dv2)
-    w1 = 0.0 if held1 else w1 + dv1
-    w2 = 0.0 if held2 else w2 + dv2
+    if r1 or r2:
+        wx, wy, wp, w1, w2, lam1, lam2 = _ratchets(wx, wy, wp, w1, w2, r1, r2, mxp, myp, mpp, mx1,
+                                                   my1, mp1, mx2, my2, mp2, jj, jj2, imt)
+    else:
+        lam1 = lam2 = 0.0
     # Energy ledger (as the first core): each dissipative force's work with the mean of the
     # velocities before and after the kick, which is exactly its share of the kinetic change
     mx = 0.5 * (vx + wx)
