@@ -591,16 +591,7 @@ def _observe(x, y, cp, sp, c1, s1, c2, s2, vx, vy, vp, cst):
     gx = x + (mc * (-h * sp) + ml * lx) / mt
     gy = y + (mc * (h * cp) + ml * ly) / mt
     # feet, and where the vertical through each point meets the ground, along the slope
-    xf1 = rh + s * c1
-    ef1 = s * s1
-    xf2 = _C2 * (rh + s * c2)
-    ef2 = s * s2
-    f1x = x + xf1 * cp - ef1 * sp
-    f1y = y + xf1 * sp + ef1 * cp
-    f2x = x + xf2 * cp - ef2 * sp
-    f2y = y + xf2 * sp + ef2 * cp
-    d1 = sa * f1x + ca * f1y
-    d2 = sa * f2x + ca * f2y
+    f1x, f1y, f2x, f2y, d1, d2 = _feet(x, y, cp, sp, c1, s1, c2, s2, rh, s, sa, ca)[4:]
     ta = sa / ca
     s_g = (ca * gx - sa * gy) + ta * (sa * gx + ca * gy)
     s_1 = (ca * f1x - sa * f1y) + ta * d1
