@@ -1,7 +1,8 @@
 """The landing-stability envelope of each planar policy, run in the planar environment.
 
     python -m experiments.policy_envelope [--out results/policy_envelope] [--grid 9]
-        [--policies planar-passive-vrd,planar-constant-force,planar-levelling,planar-oracle]
+        [--policies planar-passive-vrd,planar-constant-force,planar-levelling,
+                    planar-constant-force-locked,planar-oracle]
         (names, or trained agents' folders)
         [--figure docs/figures/policy_envelope.png] [--backend ray] [--json] [--no-cache]
 
@@ -46,6 +47,7 @@ from vrd_gym.policies.oracle.planar import (
 )
 
 DEFAULT_POLICIES = ("planar-passive-vrd", "planar-constant-force", "planar-levelling",
+                    "planar-constant-force-locked",
                     "planar-oracle")
 #: The oracle's settings in the envelope (one optimisation per cell).
 ENVELOPE_ORACLE = PlanarOracleSettings(max_generations=4, popsize=8, n_start_bases=1)

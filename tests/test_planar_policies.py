@@ -41,13 +41,30 @@ def c_of(action: float, c_max: float = 0.2) -> float:
 
 
 def test_registered_for_the_planar_env() -> None:
-    assert {"planar-constant-force", "planar-levelling"} <= set(
+    assert {"planar-constant-force", "planar-levelling", "planar-constant-force-locked"} <= set(
         policy_names("heuristics", env_id=PLANAR_ENV_ID))
     assert "planar-passive-vrd-undamped" in policy_names("baselines", env_id=PLANAR_ENV_ID)
     assert not set(policy_names(env_id=PLANAR_ENV_ID)) & set(policy_names())
     p = make_policy("planar-passive-linear")
     assert isinstance(p, PlanarPassiveBaseline) and p.env_overrides["action_mode"] == "damping"
     np.testing.assert_array_equal(p.act(np.zeros(16)), [-1, -1, -1, -1])
+
+
+def test_the_locked_law_is_constant_force_with_both_ratchets_engaged() -> None:
+    """Its damping is the constant-force law's, step by step; its ratchets always engaged."""
+    locked, free = make_policy("planar-constant-force-locked"), make_policy("planar-constant-force")
+    locked.reset(3)
+    free.reset(3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        o = np.stack([obs(leg1_deflection_fraction=rng.uniform(0, 0.5),
+                          leg1_rate_rad_s=rng.uniform(-3, 8), leg1_contact=1.0,
+                          legs23_deflection_fraction=rng.uniform(0, 0.5),
+                          legs23_rate_rad_s=rng.uniform(-3, 8), legs23_contact=1.0)
+                      for _ in range(3)])
+        a, b = locked.act(o), free.act(o)
+        np.testing.assert_array_equal(a[:, [0, 2]], b[:, [0, 2]])
+        np.testing.assert_array_equal(a[:, [1, 3]], 1.0)
 
 
 def test_constant_force_law_in_numbers() -> None:

@@ -329,7 +329,8 @@ def test_a_planar_residual_agent_trains_and_reproduces_its_evaluation(tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["env_id"] == PLANAR_ENV_ID and run["timesteps"] >= 512
     assert run["residual"]["scale"] == [1.0, 0.0, 1.0, 0.0]
-    assert set(run["eval"]["heuristics"]) == {"planar-constant-force", "planar-levelling"}
+    assert set(run["eval"]["heuristics"]) == {"planar-constant-force", "planar-levelling",
+                                              "planar-constant-force-locked"}
     agent = load_agent(out, name="tiny-planar")
     assert isinstance(agent, ResidualPolicy) and agent.base.name == "planar-levelling"
     again = rollout(agent, PlanarEnvConfig(**run["env_kwargs"]), n_episodes=2, seed=EVAL_SEED,

@@ -45,6 +45,7 @@ from .heuristics import LegController
 
 __all__ = [
     "PlanarConstantForce",
+    "PlanarConstantForceLocked",
     "PlanarHeuristic",
     "PlanarLevelling",
 ]
@@ -226,6 +227,31 @@ class PlanarConstantForce(PlanarHeuristic):
         active = m["contact"] & (m["rate"] > 0.0)
         return np.where(active, np.maximum(c, self.c_passive + self.c_min),
                         self.c_passive + self.c_min)
+
+
+class PlanarConstantForceLocked(PlanarConstantForce):
+    """The per-leg constant-force law with both ratchets engaged from the touchdown on.
+
+    The damping is :class:`PlanarConstantForce`'s (a leg whose ratchet is engaged still
+    compresses, and its damper still shapes the stroke; it opens at the leg's inversion point,
+    as there); the ratchets are engaged from the first step, so no leg extends once its foot has
+    pushed it in: the drum's stored energy is never given back, not even during the stroke's
+    oscillations, and the uphill or the first-struck side cannot push the chassis into a turn.
+    The planar oracle's schedules engage the ratchets from the touchdown on most landings of
+    ``slopes`` and ``lunar``, which is where this law comes from (docs/planar_env.md).
+
+    Args: see :class:`PlanarConstantForce` (``stroke_fraction`` is that law's tuned gain).
+    """
+
+    name = "planar-constant-force-locked"
+    description = "per leg: damping for the constant foot force that stops in the stroke; " \
+                  "both ratchets engaged from touchdown"
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        a = super().act(obs)
+        a[..., 1] = 1.0
+        a[..., 3] = 1.0
+        return a
 
 
 class PlanarLevelling(PlanarConstantForce):

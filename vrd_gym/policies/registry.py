@@ -192,5 +192,9 @@ register("planar-constant-force", "vrd_gym.policies.planar:PlanarConstantForce",
          group="heuristics", env_id=PLANAR_ENV_ID, stroke_fraction=0.6)
 register("planar-levelling", "vrd_gym.policies.planar:PlanarLevelling", group="heuristics",
          env_id=PLANAR_ENV_ID, stroke_fraction=0.6, k_rate=0.0, lock_on_turn=True)
+# the constant-force law with the ratchets engaged from touchdown, as the oracle's schedules
+# mostly do (its stroke_fraction is planar-constant-force's tuned 0.6)
+register("planar-constant-force-locked", "vrd_gym.policies.planar:PlanarConstantForceLocked",
+         group="heuristics", env_id=PLANAR_ENV_ID, stroke_fraction=0.6)
 register("planar-oracle", "vrd_gym.policies.oracle.planar:PlanarOraclePolicy", group="oracles",
          env_id=PLANAR_ENV_ID)
