@@ -79,8 +79,12 @@ class LegController:
 
     def _set_leg(self, p: LanderParams, c_min: float, c_max: float, ctrl_dt: float,
                  name: str | None = None, description: str | None = None) -> None:
-        """Set the above from checked arguments (and the policy's ``name`` and
-        ``description`` where given)."""
+        """Check the damping range and the control interval (ValueError naming them) and set
+        the above (and the policy's ``name`` and ``description`` where given)."""
+        if not (math.isfinite(c_min) and math.isfinite(c_max) and c_max > c_min >= 0.0):
+            raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
+        if not (math.isfinite(ctrl_dt) and ctrl_dt > 0.0):
+            raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be a positive number [s]")
         self.params = p
         self.c_min = float(c_min)
         self.c_max = float(c_max)
@@ -119,10 +123,6 @@ class HeuristicPolicy(LegController, Policy):
             raise ValueError(f"spring = {spring!r} is not one of {', '.join(SPRING_MODELS)}")
         self.spring = spring
         p = params if params is not None else LanderParams()
-        if not c_max > c_min >= 0.0:
-            raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
-        if not ctrl_dt > 0.0:
-            raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be positive")
         self._set_leg(p, c_min, c_max, ctrl_dt, name, description)
         self._layout: ObservationLayout | None = None
         self.reset(1)

@@ -82,10 +82,6 @@ class PlanarHeuristic(LegController, Policy):
         p = params if params is not None else LanderParams()
         if not isinstance(p, LanderParams):
             raise ValueError(f"params = {params!r} must be a LanderParams (the leg design)")
-        if not (math.isfinite(c_min) and math.isfinite(c_max) and c_max > c_min >= 0.0):
-            raise ValueError(f"need c_max > c_min >= 0; got c_min = {c_min!r}, c_max = {c_max!r}")
-        if not (math.isfinite(ctrl_dt) and ctrl_dt > 0.0):
-            raise ValueError(f"ctrl_dt = {ctrl_dt!r} must be a positive number [s]")
         self._set_leg(p, c_min, c_max, ctrl_dt, name, description)
         self._layout: ObservationLayout | None = None
         self.reset(1)
